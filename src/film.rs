@@ -1,1 +1,243 @@
-//! (under construction)
+//! The f32 framebuffer, its 8-bit image, atomic PNG/PPM output, and image comparison.
+
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use glam::Vec3;
+use image::{ImageEncoder, RgbImage};
+
+use crate::error::{Error, Result};
+
+/// Unclamped linear colours, row-major from the top-left pixel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Framebuffer {
+    width: u32,
+    height: u32,
+    pixels: Vec<Vec3>,
+}
+
+impl Framebuffer {
+    pub fn new(width: u32, height: u32) -> Self {
+        Framebuffer {
+            width,
+            height,
+            pixels: vec![Vec3::ZERO; width as usize * height as usize],
+        }
+    }
+
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    pub fn pixels(&self) -> &[Vec3] {
+        &self.pixels
+    }
+
+    pub fn pixels_mut(&mut self) -> &mut [Vec3] {
+        &mut self.pixels
+    }
+
+    /// The 8-bit image, as the browser canvas the book draws on stores it: each channel clamped
+    /// to 0..255 and rounded half to even; NaN becomes 0.
+    pub fn to_rgb8(&self) -> RgbImage {
+        let bytes = self
+            .pixels
+            .iter()
+            .flat_map(|pixel| pixel.to_array())
+            .map(to_channel)
+            .collect();
+        RgbImage::from_raw(self.width, self.height, bytes).expect("one RGB triple per pixel")
+    }
+}
+
+fn to_channel(value: f32) -> u8 {
+    // `max` first: NaN.max(0) is 0.
+    value.max(0.0).min(255.0).round_ties_even() as u8
+}
+
+/// The image formats the renderer writes, chosen by the output's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    Png,
+    /// Binary PPM (P6).
+    Ppm,
+}
+
+impl Format {
+    pub fn from_path(path: &Path) -> Result<Format> {
+        let extension = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        match extension.as_str() {
+            "png" => Ok(Format::Png),
+            "ppm" => Ok(Format::Ppm),
+            _ => Err(Error::UnsupportedFormat {
+                path: path.to_owned(),
+                extension,
+            }),
+        }
+    }
+}
+
+/// Writes `image` to `path` in the format its extension names. The bytes go to a temporary file
+/// in the same folder that is renamed into place only when complete, so a failed or interrupted
+/// write never leaves a partial image, nor clobbers an earlier one.
+pub fn write_image(image: &RgbImage, path: &Path) -> Result<()> {
+    let format = Format::from_path(path)?;
+    let folder = match path.parent() {
+        Some(parent) if !parent.as_os_str().is_empty() => parent,
+        _ => Path::new("."),
+    };
+    let temporary = tempfile::Builder::new()
+        .prefix(".raypack-")
+        .suffix(".partial")
+        .tempfile_in(folder)
+        .map_err(|e| Error::io(folder, e))?;
+    let mut writer = BufWriter::new(temporary.as_file());
+    let (width, height) = image.dimensions();
+    let encoded = match format {
+        Format::Png => image::codecs::png::PngEncoder::new(&mut writer).write_image(
+            image.as_raw(),
+            width,
+            height,
+            image::ExtendedColorType::Rgb8,
+        ),
+        Format::Ppm => image::codecs::pnm::PnmEncoder::new(&mut writer)
+            .with_subtype(image::codecs::pnm::PnmSubtype::Pixmap(
+                image::codecs::pnm::SampleEncoding::Binary,
+            ))
+            .write_image(
+                image.as_raw(),
+                width,
+                height,
+                image::ExtendedColorType::Rgb8,
+            ),
+    };
+    encoded.map_err(|source| Error::Image {
+        path: path.to_owned(),
+        source,
+    })?;
+    writer.flush().map_err(|e| Error::io(path, e))?;
+    drop(writer);
+    temporary
+        .persist(path)
+        .map_err(|e| Error::io(path, e.error))?;
+    Ok(())
+}
+
+/// Reads a PNG or PPM image as 8-bit RGB.
+pub fn read_image(path: &Path) -> Result<RgbImage> {
+    let image = image::ImageReader::open(path)
+        .map_err(|e| Error::io(path, e))?
+        .with_guessed_format()
+        .map_err(|e| Error::io(path, e))?
+        .decode()
+        .map_err(|source| Error::Image {
+            path: path.to_owned(),
+            source,
+        })?;
+    Ok(image.to_rgb8())
+}
+
+/// How two images of the same size differ.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Diff {
+    pub pixels: u64,
+    /// Pixels whose three channels are all equal.
+    pub identical: u64,
+    /// Pixels with some channel off by more than one level.
+    pub off_by_more_than_one: u64,
+    /// The largest channel difference anywhere.
+    pub max_difference: u8,
+    /// `histogram[d]`: pixels whose largest channel difference is `d`.
+    pub histogram: [u64; 256],
+}
+
+impl Diff {
+    pub fn identical_percent(&self) -> f64 {
+        if self.pixels == 0 {
+            return 100.0;
+        }
+        100.0 * self.identical as f64 / self.pixels as f64
+    }
+}
+
+/// The largest channel difference of each pixel, row-major.
+fn pixel_differences<'a>(a: &'a RgbImage, b: &'a RgbImage) -> impl Iterator<Item = u8> + 'a {
+    a.pixels()
+        .zip(b.pixels())
+        .map(|(p, q)| (0..3).map(|i| p.0[i].abs_diff(q.0[i])).max().unwrap_or(0))
+}
+
+/// Compares two images pixel by pixel; `None` when their sizes differ.
+pub fn diff(a: &RgbImage, b: &RgbImage) -> Option<Diff> {
+    if a.dimensions() != b.dimensions() {
+        return None;
+    }
+    let mut histogram = [0u64; 256];
+    for difference in pixel_differences(a, b) {
+        histogram[difference as usize] += 1;
+    }
+    let pixels = histogram.iter().sum();
+    Some(Diff {
+        pixels,
+        identical: histogram[0],
+        off_by_more_than_one: histogram[2..].iter().sum(),
+        max_difference: histogram.iter().rposition(|&n| n > 0).unwrap_or(0) as u8,
+        histogram,
+    })
+}
+
+/// An image of where two images differ: black where equal, then a ramp from dark blue (one
+/// level) through red to white (the largest difference), so single-level noise stays visible.
+pub fn heatmap(a: &RgbImage, b: &RgbImage) -> Option<RgbImage> {
+    if a.dimensions() != b.dimensions() {
+        return None;
+    }
+    let bytes = pixel_differences(a, b)
+        .flat_map(|d| match d {
+            0 => [0, 0, 0],
+            1 => [0, 0, 160],
+            d => {
+                let heat = (u16::from(d) * 4).min(510);
+                [heat.min(255) as u8, heat.saturating_sub(255) as u8, 0]
+            }
+        })
+        .collect();
+    RgbImage::from_raw(a.width(), a.height(), bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn channels_clamp_and_round_half_to_even_like_a_canvas() {
+        assert_eq!(to_channel(-3.0), 0);
+        assert_eq!(to_channel(f32::NAN), 0);
+        assert_eq!(to_channel(300.0), 255);
+        assert_eq!(to_channel(f32::INFINITY), 255);
+        assert_eq!(to_channel(0.5), 0);
+        assert_eq!(to_channel(1.5), 2);
+        assert_eq!(to_channel(2.5), 2);
+        assert_eq!(to_channel(2.5001), 3);
+        assert_eq!(to_channel(254.5), 254);
+    }
+
+    #[test]
+    fn diff_counts_by_largest_channel_difference() {
+        let a = RgbImage::from_raw(3, 1, vec![0, 0, 0, 10, 10, 10, 200, 0, 0]).unwrap();
+        let b = RgbImage::from_raw(3, 1, vec![0, 0, 0, 10, 11, 10, 190, 0, 3]).unwrap();
+        let d = diff(&a, &b).unwrap();
+        assert_eq!((d.pixels, d.identical, d.off_by_more_than_one), (3, 1, 1));
+        assert_eq!(d.max_difference, 10);
+        assert_eq!((d.histogram[0], d.histogram[1], d.histogram[10]), (1, 1, 1));
+        assert!(diff(&a, &RgbImage::new(1, 3)).is_none());
+    }
+}

@@ -71,10 +71,18 @@ pub struct Sphere {
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Light {
-    Ambient { intensity: f32 },
-    Point { intensity: f32, position: Vec3 },
+    Ambient {
+        intensity: f32,
+    },
+    Point {
+        intensity: f32,
+        position: Vec3,
+    },
     /// `direction` points *towards* the light and is not normalised.
-    Directional { intensity: f32, direction: Vec3 },
+    Directional {
+        intensity: f32,
+        direction: Vec3,
+    },
 }
 
 impl Scene {

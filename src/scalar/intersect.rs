@@ -1,0 +1,76 @@
+//! IntersectRaySphere and ClosestIntersection, in f32, numerically stable.
+//!
+//! The book solves `a t^2 + 2 b' t + c = 0` with the school formula in f64. In f32 that fails on
+//! the book's floor (radius 5000): `|OC|^2 - r^2` cancels at the 2.5e7 scale, so rays leaving the
+//! floor re-hit it. The same roots are computed here without that cancellation:
+//!
+//! * `c = |O - C|^2 - r^2` in f64, the one quantity that needs it ([`offset_c`]);
+//! * a ray that starts on a sphere uses `c = 0` for it, its exact value, so its roots are
+//!   exactly 0 and `-2 b' / a` (a sphere still shadows its own dark side);
+//! * the discriminant as `a (r^2 - |OC - (b'/a) D|^2)` (Ray Tracing Gems, ch. 7), and the roots
+//!   as `q / a` and `c / q` with `q = -(b' + sign(b') sqrt(disc))`, so neither root subtracts
+//!   two nearly equal numbers.
+//!
+//! Selection is the book's: `t_min < t < t_max`, and only a strictly closer root replaces the
+//! current one, so of two equally close spheres the first listed wins.
+
+use glam::Vec3;
+
+use super::ray::{Hit, Ray};
+use crate::scene::Sphere;
+
+/// `|O - C|^2 - r^2`, computed in f64 from the f32 inputs: the difference and squares are exact
+/// there, so only the final sum rounds.
+#[inline]
+pub fn offset_c(origin: Vec3, sphere: &Sphere) -> f32 {
+    let oc = origin.as_dvec3() - sphere.center.as_dvec3();
+    let radius = f64::from(sphere.radius);
+    (oc.dot(oc) - radius * radius) as f32
+}
+
+/// The two roots of the ray-sphere equation, or `None` when the ray misses.
+/// `a` is `D.D`, shared by every sphere the ray is tested against.
+#[inline]
+pub fn intersect_ray_sphere(ray: &Ray, a: f32, sphere: &Sphere, index: u32) -> Option<(f32, f32)> {
+    let oc = ray.origin - sphere.center;
+    let b = oc.dot(ray.direction);
+    if ray.origin_sphere == Some(index) {
+        return Some((0.0, -2.0 * b / a));
+    }
+    let closest_approach = oc - (b / a) * ray.direction;
+    let discriminant = a * (sphere.radius * sphere.radius - closest_approach.dot(closest_approach));
+    if discriminant < 0.0 {
+        return None;
+    }
+    let q = -(b + discriminant.sqrt().copysign(b));
+    Some((offset_c(ray.origin, sphere) / q, q / a))
+}
+
+/// The nearest sphere the ray hits within `(t_min, t_max)`.
+pub fn closest_intersection(ray: &Ray, spheres: &[Sphere]) -> Option<Hit> {
+    let a = ray.direction.dot(ray.direction);
+    let mut closest: Option<Hit> = None;
+    let mut closest_t = ray.t_max;
+    for (index, sphere) in (0u32..).zip(spheres) {
+        let Some((t1, t2)) = intersect_ray_sphere(ray, a, sphere, index) else {
+            continue;
+        };
+        for t in [t1, t2] {
+            if ray.t_min < t && t < closest_t {
+                closest_t = t;
+                closest = Some(Hit { sphere: index, t });
+            }
+        }
+    }
+    closest
+}
+
+/// Whether anything blocks the ray within `(t_min, t_max)`: the shadow test. The book asks
+/// ClosestIntersection; any hit gives the same answer, so this stops at the first.
+pub fn occluded(ray: &Ray, spheres: &[Sphere]) -> bool {
+    let a = ray.direction.dot(ray.direction);
+    (0u32..).zip(spheres).any(|(index, sphere)| {
+        intersect_ray_sphere(ray, a, sphere, index)
+            .is_some_and(|(t1, t2)| [t1, t2].iter().any(|&t| ray.t_min < t && t < ray.t_max))
+    })
+}

@@ -1,0 +1,152 @@
+//! ComputeLighting: ambient, diffuse and specular terms, with hard shadows.
+
+use glam::Vec3;
+
+use super::intersect::occluded;
+use super::ray::Ray;
+use crate::scene::{Light, Scene};
+
+/// The light intensity arriving at `point` (normal `normal`, seen along `view`), summed over the
+/// scene's lights in order, as the book's ComputeLighting does. `origin_sphere` is the sphere the
+/// point lies on, for its shadow rays; `shadow_rays` counts them.
+pub fn compute_lighting(
+    scene: &Scene,
+    point: Vec3,
+    normal: Vec3,
+    view: Vec3,
+    specular: Option<f32>,
+    origin_sphere: Option<u32>,
+    shadow_rays: &mut u64,
+) -> f32 {
+    let mut intensity = 0.0;
+    let length_n = normal.length(); // 1 up to rounding; the book divides by it all the same
+    let length_v = view.length();
+    for light in &scene.lights {
+        let (light_intensity, vec_l, t_max) = match *light {
+            Light::Ambient { intensity: ambient } => {
+                intensity += ambient;
+                continue;
+            }
+            Light::Point {
+                intensity,
+                position,
+            } => (intensity, position - point, 1.0),
+            Light::Directional {
+                intensity,
+                direction,
+            } => (intensity, direction, f32::INFINITY),
+        };
+
+        if scene.render.shadows {
+            *shadow_rays += 1;
+            let shadow_ray = Ray {
+                origin: point,
+                direction: vec_l,
+                t_min: scene.render.epsilon,
+                t_max,
+                origin_sphere,
+            };
+            if occluded(&shadow_ray, &scene.spheres) {
+                continue;
+            }
+        }
+
+        let n_dot_l = normal.dot(vec_l);
+        if n_dot_l > 0.0 {
+            intensity += light_intensity * n_dot_l / (length_n * vec_l.length());
+        }
+
+        if let Some(exponent) = specular {
+            let vec_r = reflect_ray(vec_l, normal);
+            let r_dot_v = vec_r.dot(view);
+            if r_dot_v > 0.0 {
+                intensity += light_intensity * pow(r_dot_v / (vec_r.length() * length_v), exponent);
+            }
+        }
+    }
+    intensity
+}
+
+/// The book's ReflectRay: `ray` mirrored about `normal`, `2 N (N.R) - R`.
+#[inline]
+pub fn reflect_ray(ray: Vec3, normal: Vec3) -> Vec3 {
+    normal * (2.0 * normal.dot(ray)) - ray
+}
+
+/// `x^n` for `0 < x <= 1` (a cosine) and `n >= 0` (a Phong exponent), as `2^(n log2 x)`.
+///
+/// `f32::powf` would do, but the packet backend needs a pow it can evaluate 8 lanes at a time
+/// with bit-identical results; this is that algorithm, written with plain multiplies and adds
+/// (no fused multiply-add) so both sides round the same way. Relative error is about 1e-6 for
+/// the exponents that matter (`|n log2 x| < 30`), far below one 8-bit level.
+pub fn pow(x: f32, n: f32) -> f32 {
+    use std::f32::consts::{LN_2, LOG2_E, SQRT_2};
+    // x = m 2^e with m in [sqrt(1/2), sqrt(2)), so ln m is small on both sides of 0.
+    let bits = x.to_bits();
+    let mut exponent = ((bits >> 23) as i32 - 127) as f32;
+    let mut mantissa = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+    if mantissa > SQRT_2 {
+        mantissa = mantissa * 0.5;
+        exponent = exponent + 1.0;
+    }
+    // ln m = 2 atanh(s), s = (m - 1) / (m + 1), |s| < 0.172: five odd terms reach f32 precision.
+    let s = (mantissa - 1.0) / (mantissa + 1.0);
+    let s2 = s * s;
+    let series = (((s2 * (1.0 / 9.0) + 1.0 / 7.0) * s2 + 1.0 / 5.0) * s2 + 1.0 / 3.0) * s2 + 1.0;
+    let log2_x = exponent + 2.0 * s * series * LOG2_E;
+
+    // A cosine is at most 1, so y <= 0 up to rounding; below 2^-126 the term is invisible.
+    let y = (n * log2_x).min(0.0);
+    if !(y >= -126.0) {
+        return 0.0;
+    }
+    // 2^y = 2^k 2^r with k integer and |r| <= 1/2; 2^r = e^(r ln 2) by its Taylor series.
+    let k = y.round_ties_even();
+    let z = (y - k) * LN_2;
+    let exp_z = ((((((z * (1.0 / 5040.0) + 1.0 / 720.0) * z + 1.0 / 120.0) * z + 1.0 / 24.0) * z
+        + 1.0 / 6.0)
+        * z
+        + 0.5)
+        * z
+        + 1.0)
+        * z
+        + 1.0;
+    f32::from_bits((((k as i32) + 127) as u32) << 23) * exp_z
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pow_matches_f64_powf() {
+        let mut worst = 0.0f64;
+        for exponent in [0.0f32, 0.5, 1.0, 3.0, 10.0, 500.0, 1000.0] {
+            for i in 1..=20_000 {
+                let x = i as f32 / 20_000.0;
+                let exact = f64::from(x).powf(f64::from(exponent));
+                let got = f64::from(pow(x, exponent));
+                // Below 1e-9 a term is invisible after scaling to 0..255.
+                if exact > 1e-9 {
+                    worst = worst.max((got - exact).abs() / exact);
+                } else {
+                    assert!(got < 2e-9, "pow({x}, {exponent}) = {got}, want {exact}");
+                }
+            }
+        }
+        assert!(worst < 4e-6, "worst relative error {worst}");
+    }
+
+    #[test]
+    fn pow_of_one_is_one_and_anything_to_the_zero_is_one() {
+        assert_eq!(pow(1.0, 1000.0), 1.0);
+        assert_eq!(pow(0.25, 0.0), 1.0);
+        assert_eq!(pow(1e-30, 0.0), 1.0);
+    }
+
+    #[test]
+    fn reflect_ray_mirrors_about_the_normal() {
+        let r = reflect_ray(Vec3::new(1.0, 1.0, 0.0), Vec3::Y);
+        assert_eq!(r, Vec3::new(-1.0, 1.0, 0.0));
+    }
+}
