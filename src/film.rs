@@ -55,8 +55,8 @@ impl Framebuffer {
 }
 
 fn to_channel(value: f32) -> u8 {
-    // `max` first: NaN.max(0) is 0.
-    value.max(0.0).min(255.0).round_ties_even() as u8
+    // A NaN survives the clamp and the float-to-int cast turns it into 0.
+    value.clamp(0.0, 255.0).round_ties_even() as u8
 }
 
 /// The image formats the renderer writes, chosen by the output's extension.

@@ -86,8 +86,8 @@ pub fn pow(x: f32, n: f32) -> f32 {
     let mut exponent = ((bits >> 23) as i32 - 127) as f32;
     let mut mantissa = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
     if mantissa > SQRT_2 {
-        mantissa = mantissa * 0.5;
-        exponent = exponent + 1.0;
+        mantissa *= 0.5;
+        exponent += 1.0;
     }
     // ln m = 2 atanh(s), s = (m - 1) / (m + 1), |s| < 0.172: five odd terms reach f32 precision.
     let s = (mantissa - 1.0) / (mantissa + 1.0);
@@ -97,7 +97,7 @@ pub fn pow(x: f32, n: f32) -> f32 {
 
     // A cosine is at most 1, so y <= 0 up to rounding; below 2^-126 the term is invisible.
     let y = (n * log2_x).min(0.0);
-    if !(y >= -126.0) {
+    if y < -126.0 {
         return 0.0;
     }
     // 2^y = 2^k 2^r with k integer and |r| <= 1/2; 2^r = e^(r ln 2) by its Taylor series.
