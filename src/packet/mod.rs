@@ -1,20 +1,21 @@
-//! The 8-wide packet backend (under construction: traces with the scalar reference for now).
-use glam::Vec3;
+//! The packet backend: 8 rays at a time in SIMD lanes, bit-identical to the scalar reference.
+//!
+//! The same files and function names as [`crate::scalar`], with the suffix `8`: `ray` (`Ray8`,
+//! `Hit8`), `intersect`, `shade`, `trace`; plus `lanes` (the only file that imports `wide`) and
+//! `soa` (the spheres as structure-of-arrays, with their per-frame constants).
+//!
+//! Every branch of the scalar code becomes a mask: a packet computes each step for all 8 lanes
+//! and keeps the result where the scalar code would have taken that branch. Whole steps are
+//! skipped only when no lane needs them (no lane near a sphere, no lane lit, no lane bouncing),
+//! which changes nothing but the time.
 
-use crate::scalar::{RayCounts, ScalarBackend};
-use crate::scene::Scene;
+pub mod intersect;
+pub mod lanes;
+pub mod ray;
+pub mod shade;
+pub mod soa;
+pub mod trace;
 
-pub struct PacketBackend<'a>(ScalarBackend<'a>);
-
-impl<'a> PacketBackend<'a> {
-    pub fn new(scene: &'a Scene) -> Self {
-        PacketBackend(ScalarBackend::new(scene))
-    }
-    pub fn trace_row(&self, row: u32, out: &mut [Vec3]) -> RayCounts {
-        self.0.trace_row(row, out)
-    }
-}
-
-pub fn instruction_set() -> &'static str {
-    "pending"
-}
+pub use lanes::{instruction_set, native_width};
+pub use ray::{Hit8, Ray8};
+pub use trace::{trace_ray8, PacketBackend};

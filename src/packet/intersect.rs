@@ -1,0 +1,81 @@
+//! IntersectRaySphere and ClosestIntersection for 8 rays at once: the scalar formulas, lane by
+//! lane, with masks and `select` where the scalar code branches.
+
+use super::lanes::{copysign, none, F32x8, Mask8, Vec3x8};
+use super::ray::{Hit8, Ray8};
+use super::soa::{offset_c8, Spheres8};
+
+/// The two roots of each lane's ray-sphere equation and the lanes where they exist, or `None`
+/// when no active lane comes near the sphere. `a` is `D.D`.
+#[inline]
+pub fn intersect_ray_sphere8(
+    ray: &Ray8,
+    a: F32x8,
+    spheres: &Spheres8,
+    index: usize,
+) -> Option<(Mask8, F32x8, F32x8)> {
+    let oc = ray.origin - Vec3x8::splat(spheres.center[index]);
+    let b = oc.dot(ray.direction);
+    let on_sphere = ray.origin_sphere.simd_eq(F32x8::splat(index as f32));
+    let closest_approach = oc - ray.direction * (b / a);
+    let discriminant =
+        a * (F32x8::splat(spheres.radius_squared[index]) - closest_approach.dot(closest_approach));
+    let hit = (!discriminant.simd_lt(F32x8::ZERO) | on_sphere) & ray.active;
+    if !hit.any() {
+        return None;
+    }
+    let q = -(b + copysign(discriminant.sqrt(), b));
+    let c = if ray.from_camera {
+        F32x8::splat(spheres.camera_offset[index])
+    } else {
+        offset_c8(
+            ray.origin,
+            spheres.center_f64[index],
+            spheres.radius_squared_f64[index],
+        )
+    };
+    let t1 = on_sphere.select(F32x8::ZERO, c / q);
+    let t2 = on_sphere.select(F32x8::splat(-2.0) * b / a, q / a);
+    Some((hit, t1, t2))
+}
+
+/// The nearest sphere each active lane hits within `(t_min, t_max)`.
+pub fn closest_intersection8(ray: &Ray8, spheres: &Spheres8) -> Hit8 {
+    let a = ray.direction.dot(ray.direction);
+    let mut sphere = F32x8::splat(-1.0);
+    let mut closest_t = ray.t_max;
+    for index in 0..spheres.len() {
+        let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, a, spheres, index) else {
+            continue;
+        };
+        let index_lanes = F32x8::splat(index as f32);
+        for t in [t1, t2] {
+            let closer = hit & ray.t_min.simd_lt(t) & t.simd_lt(closest_t);
+            closest_t = closer.select(t, closest_t);
+            sphere = closer.select(index_lanes, sphere);
+        }
+    }
+    Hit8 {
+        sphere,
+        t: closest_t,
+    }
+}
+
+/// The active lanes whose ray is blocked within `(t_min, t_max)`: the shadow test. Stops as
+/// soon as every active lane is blocked.
+pub fn occluded8(ray: &Ray8, spheres: &Spheres8) -> Mask8 {
+    let a = ray.direction.dot(ray.direction);
+    let mut blocked = none();
+    for index in 0..spheres.len() {
+        let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, a, spheres, index) else {
+            continue;
+        };
+        for t in [t1, t2] {
+            blocked = blocked | (hit & ray.t_min.simd_lt(t) & t.simd_lt(ray.t_max));
+        }
+        if !(ray.active & !blocked).any() {
+            break;
+        }
+    }
+    blocked
+}

@@ -1,0 +1,244 @@
+//! SIMD lanes: the only file that imports `wide`.
+//!
+//! `wide` picks the instructions at compile time: with AVX an `f32x8` is one 256-bit register,
+//! without it two SSE halves (same results, half the speed). [`Vec3x8`] is eight `glam::Vec3`s
+//! in structure-of-arrays form, with glam's method names and glam's operation order (`dot` is
+//! `(x x' + y y') + z z'`), so a formula reads the same in both backends and rounds the same.
+
+use glam::Vec3;
+use std::ops::{Add, Mul, Neg, Sub};
+
+pub use wide::{f32x8 as F32x8, f64x8 as F64x8, i32x8 as I32x8};
+
+/// Lanes in a packet.
+pub const LANES: usize = 8;
+
+/// A lane mask: an `F32x8` whose true lanes have every bit set (what comparisons return).
+pub type Mask8 = F32x8;
+
+/// The instruction set `F32x8` compiles to in this build.
+pub fn instruction_set() -> &'static str {
+    if cfg!(all(target_feature = "avx2", target_feature = "fma")) {
+        "AVX2, 8 lanes"
+    } else if cfg!(target_feature = "avx") {
+        "AVX, 8 lanes"
+    } else if cfg!(target_feature = "sse2") {
+        "SSE2: 8 lanes as two 4-lane halves"
+    } else {
+        "no SIMD: 8 lanes emulated"
+    }
+}
+
+/// Whether `F32x8` is a native 8-wide register in this build (false: two halves or emulated).
+pub fn native_width() -> bool {
+    cfg!(target_feature = "avx")
+}
+
+/// True lanes of a mask, counted.
+#[inline]
+pub fn count(mask: Mask8) -> u64 {
+    u64::from(mask.to_bitmask().count_ones())
+}
+
+/// The all-false mask.
+#[inline]
+pub fn none() -> Mask8 {
+    F32x8::ZERO
+}
+
+/// The mask of the first `n` lanes.
+#[inline]
+pub fn first_lanes(n: usize) -> Mask8 {
+    let lane = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+    lane.simd_lt(F32x8::splat(n as f32))
+}
+
+/// `magnitude` with the sign of `sign`, lane by lane (`f32::copysign`).
+#[inline]
+pub fn copysign(magnitude: F32x8, sign: F32x8) -> F32x8 {
+    let sign_bit = F32x8::splat(-0.0);
+    (magnitude & !sign_bit) | (sign & sign_bit)
+}
+
+/// The IEEE bits of each lane, as integers.
+#[inline]
+pub fn to_bits(x: F32x8) -> I32x8 {
+    wide::bytemuck::cast(x)
+}
+
+/// Floats from IEEE bits.
+#[inline]
+pub fn from_bits(bits: I32x8) -> F32x8 {
+    wide::bytemuck::cast(bits)
+}
+
+/// Each lane widened to f64 (exact).
+#[inline]
+pub fn widen(x: F32x8) -> F64x8 {
+    F64x8::new(x.to_array().map(f64::from))
+}
+
+/// Each lane rounded to f32, as `f64 as f32` does.
+#[inline]
+pub fn narrow(x: F64x8) -> F32x8 {
+    F32x8::new(x.to_array().map(|v| v as f32))
+}
+
+/// Eight `Vec3`s, one per lane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Vec3x8 {
+    pub x: F32x8,
+    pub y: F32x8,
+    pub z: F32x8,
+}
+
+impl Vec3x8 {
+    pub const ZERO: Vec3x8 = Vec3x8 {
+        x: F32x8::ZERO,
+        y: F32x8::ZERO,
+        z: F32x8::ZERO,
+    };
+
+    #[inline]
+    pub fn splat(v: Vec3) -> Vec3x8 {
+        Vec3x8 {
+            x: F32x8::splat(v.x),
+            y: F32x8::splat(v.y),
+            z: F32x8::splat(v.z),
+        }
+    }
+
+    #[inline]
+    pub fn from_array(vectors: [Vec3; LANES]) -> Vec3x8 {
+        Vec3x8 {
+            x: F32x8::new(vectors.map(|v| v.x)),
+            y: F32x8::new(vectors.map(|v| v.y)),
+            z: F32x8::new(vectors.map(|v| v.z)),
+        }
+    }
+
+    #[inline]
+    pub fn to_array(self) -> [Vec3; LANES] {
+        let (x, y, z) = (self.x.to_array(), self.y.to_array(), self.z.to_array());
+        std::array::from_fn(|i| Vec3::new(x[i], y[i], z[i]))
+    }
+
+    /// `table[indices[i]]` in lane `i`.
+    #[inline]
+    pub fn gather(table: &[Vec3], indices: &[usize; LANES]) -> Vec3x8 {
+        Vec3x8::from_array(indices.map(|i| table[i]))
+    }
+
+    #[inline]
+    pub fn dot(self, rhs: Vec3x8) -> F32x8 {
+        (self.x * rhs.x) + (self.y * rhs.y) + (self.z * rhs.z)
+    }
+
+    #[inline]
+    pub fn length(self) -> F32x8 {
+        self.dot(self).sqrt()
+    }
+
+    /// `if_true` in the lanes where `mask` is set, `if_false` elsewhere.
+    #[inline]
+    pub fn select(mask: Mask8, if_true: Vec3x8, if_false: Vec3x8) -> Vec3x8 {
+        Vec3x8 {
+            x: mask.select(if_true.x, if_false.x),
+            y: mask.select(if_true.y, if_false.y),
+            z: mask.select(if_true.z, if_false.z),
+        }
+    }
+}
+
+impl Add for Vec3x8 {
+    type Output = Vec3x8;
+    #[inline]
+    fn add(self, rhs: Vec3x8) -> Vec3x8 {
+        Vec3x8 {
+            x: self.x + rhs.x,
+            y: self.y + rhs.y,
+            z: self.z + rhs.z,
+        }
+    }
+}
+
+impl Sub for Vec3x8 {
+    type Output = Vec3x8;
+    #[inline]
+    fn sub(self, rhs: Vec3x8) -> Vec3x8 {
+        Vec3x8 {
+            x: self.x - rhs.x,
+            y: self.y - rhs.y,
+            z: self.z - rhs.z,
+        }
+    }
+}
+
+impl Neg for Vec3x8 {
+    type Output = Vec3x8;
+    #[inline]
+    fn neg(self) -> Vec3x8 {
+        Vec3x8 {
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        }
+    }
+}
+
+/// Scaling by one factor per lane (glam's `Vec3 * f32`).
+impl Mul<F32x8> for Vec3x8 {
+    type Output = Vec3x8;
+    #[inline]
+    fn mul(self, rhs: F32x8) -> Vec3x8 {
+        Vec3x8 {
+            x: self.x * rhs,
+            y: self.y * rhs,
+            z: self.z * rhs,
+        }
+    }
+}
+
+/// Component by component (glam's `Vec3 * Vec3`), for colours.
+impl Mul for Vec3x8 {
+    type Output = Vec3x8;
+    #[inline]
+    fn mul(self, rhs: Vec3x8) -> Vec3x8 {
+        Vec3x8 {
+            x: self.x * rhs.x,
+            y: self.y * rhs.y,
+            z: self.z * rhs.z,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vector_ops_match_glam_lane_by_lane() {
+        let a: [Vec3; LANES] =
+            std::array::from_fn(|i| Vec3::new(i as f32 * 0.37, -1.3, 2.0 / (i as f32 + 1.0)));
+        let b: [Vec3; LANES] =
+            std::array::from_fn(|i| Vec3::new(0.1, i as f32 - 3.7, 1e-3 * i as f32));
+        let (a8, b8) = (Vec3x8::from_array(a), Vec3x8::from_array(b));
+        let dots = a8.dot(b8).to_array();
+        let lengths = a8.length().to_array();
+        let sums = (a8 + b8 * a8.x - -b8).to_array();
+        for i in 0..LANES {
+            assert_eq!(dots[i].to_bits(), a[i].dot(b[i]).to_bits());
+            assert_eq!(lengths[i].to_bits(), a[i].length().to_bits());
+            assert_eq!(sums[i], a[i] + b[i] * a[i].x - -b[i]);
+        }
+    }
+
+    #[test]
+    fn masks_count_and_select() {
+        assert_eq!(count(first_lanes(3)), 3);
+        assert_eq!(count(first_lanes(8)), 8);
+        assert_eq!(count(none()), 0);
+        let picked = first_lanes(2).select(F32x8::ONE, F32x8::ZERO).to_array();
+        assert_eq!(picked, [1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    }
+}

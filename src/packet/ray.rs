@@ -1,0 +1,79 @@
+//! Packets of 8 rays and their hits.
+
+use super::lanes::{F32x8, Mask8, Vec3x8, LANES};
+use crate::scalar::{Hit, Ray};
+
+/// Eight rays. Lanes outside `active` (past the image's right edge, or rays that stopped
+/// bouncing) are carried along and ignored: every result is masked with `active`.
+#[derive(Debug, Clone, Copy)]
+pub struct Ray8 {
+    pub origin: Vec3x8,
+    pub direction: Vec3x8,
+    pub t_min: F32x8,
+    pub t_max: F32x8,
+    /// The sphere index each origin lies on, -1 for none (see `Ray::origin_sphere`).
+    pub origin_sphere: F32x8,
+    pub active: Mask8,
+    /// Every lane starts at the camera, whose sphere offsets are per-frame constants.
+    pub from_camera: bool,
+}
+
+/// The closest hits of a packet: sphere index per lane, -1 where nothing was hit.
+#[derive(Debug, Clone, Copy)]
+pub struct Hit8 {
+    pub sphere: F32x8,
+    pub t: F32x8,
+}
+
+impl Hit8 {
+    /// The lanes that hit something.
+    #[inline]
+    pub fn mask(&self) -> Mask8 {
+        self.sphere.simd_ge(F32x8::ZERO)
+    }
+
+    /// The sphere index of each lane, 0 where nothing was hit (safe to gather with).
+    #[inline]
+    pub fn sphere_indices(&self) -> [usize; LANES] {
+        // A float-to-int cast saturates: -1 becomes 0.
+        self.sphere.to_array().map(|i| i as usize)
+    }
+
+    /// Lane `lane` as a scalar hit.
+    pub fn lane(&self, lane: usize) -> Option<Hit> {
+        let sphere = self.sphere.to_array()[lane];
+        (sphere >= 0.0).then(|| Hit {
+            sphere: sphere as u32,
+            t: self.t.to_array()[lane],
+        })
+    }
+}
+
+impl From<[Ray; LANES]> for Ray8 {
+    /// A packet of all-active rays.
+    fn from(rays: [Ray; LANES]) -> Ray8 {
+        Ray8 {
+            origin: Vec3x8::from_array(rays.map(|r| r.origin)),
+            direction: Vec3x8::from_array(rays.map(|r| r.direction)),
+            t_min: F32x8::new(rays.map(|r| r.t_min)),
+            t_max: F32x8::new(rays.map(|r| r.t_max)),
+            origin_sphere: F32x8::new(rays.map(|r| r.origin_sphere.map_or(-1.0, |s| s as f32))),
+            active: F32x8::splat(0.0).simd_eq(F32x8::splat(0.0)),
+            from_camera: false,
+        }
+    }
+}
+
+impl Ray8 {
+    /// Lane `lane` as a scalar ray.
+    pub fn lane(&self, lane: usize) -> Ray {
+        let sphere = self.origin_sphere.to_array()[lane];
+        Ray {
+            origin: self.origin.to_array()[lane],
+            direction: self.direction.to_array()[lane],
+            t_min: self.t_min.to_array()[lane],
+            t_max: self.t_max.to_array()[lane],
+            origin_sphere: (sphere >= 0.0).then_some(sphere as u32),
+        }
+    }
+}

@@ -1,0 +1,130 @@
+//! ComputeLighting for 8 hit points at once: every light's terms in every lane, kept by mask
+//! where the scalar code would have taken the branch.
+
+use super::intersect::occluded8;
+use super::lanes::{count, from_bits, to_bits, F32x8, I32x8, Mask8, Vec3x8};
+use super::ray::Ray8;
+use super::soa::Spheres8;
+use crate::scene::{Light, Scene};
+
+/// The light intensity arriving at each lane's `point`, for the lanes in `lit`.
+/// `exponent` and `has_specular` are each lane's sphere's Phong exponent; `shadow_rays` counts
+/// one shadow ray per lane in `lit` and non-ambient light.
+#[allow(clippy::too_many_arguments)]
+pub fn compute_lighting8(
+    scene: &Scene,
+    spheres: &Spheres8,
+    point: Vec3x8,
+    normal: Vec3x8,
+    view: Vec3x8,
+    (exponent, has_specular): (F32x8, Mask8),
+    origin_sphere: F32x8,
+    lit: Mask8,
+    shadow_rays: &mut u64,
+) -> F32x8 {
+    let mut intensity = F32x8::ZERO;
+    let length_n = normal.length();
+    let length_v = view.length();
+    for light in &scene.lights {
+        let (light_intensity, vec_l, t_max) = match *light {
+            Light::Ambient { intensity: ambient } => {
+                intensity += F32x8::splat(ambient);
+                continue;
+            }
+            Light::Point {
+                intensity,
+                position,
+            } => (intensity, Vec3x8::splat(position) - point, F32x8::ONE),
+            Light::Directional {
+                intensity,
+                direction,
+            } => (
+                intensity,
+                Vec3x8::splat(direction),
+                F32x8::splat(f32::INFINITY),
+            ),
+        };
+        let light_intensity = F32x8::splat(light_intensity);
+
+        let mut unblocked = lit;
+        if scene.render.shadows {
+            *shadow_rays += count(lit);
+            let shadow_ray = Ray8 {
+                origin: point,
+                direction: vec_l,
+                t_min: F32x8::splat(scene.render.epsilon),
+                t_max,
+                origin_sphere,
+                active: lit,
+                from_camera: false,
+            };
+            unblocked = lit & !occluded8(&shadow_ray, spheres);
+            if !unblocked.any() {
+                continue;
+            }
+        }
+
+        let n_dot_l = normal.dot(vec_l);
+        let diffuse = unblocked & n_dot_l.simd_gt(F32x8::ZERO);
+        intensity = diffuse.select(
+            intensity + light_intensity * n_dot_l / (length_n * vec_l.length()),
+            intensity,
+        );
+
+        let specular = unblocked & has_specular;
+        if specular.any() {
+            let vec_r = reflect_ray8(vec_l, normal);
+            let r_dot_v = vec_r.dot(view);
+            let specular = specular & r_dot_v.simd_gt(F32x8::ZERO);
+            intensity = specular.select(
+                intensity + light_intensity * pow8(r_dot_v / (vec_r.length() * length_v), exponent),
+                intensity,
+            );
+        }
+    }
+    intensity
+}
+
+/// The book's ReflectRay: `ray` mirrored about `normal`, `2 N (N.R) - R`.
+#[inline]
+pub fn reflect_ray8(ray: Vec3x8, normal: Vec3x8) -> Vec3x8 {
+    normal * (F32x8::splat(2.0) * normal.dot(ray)) - ray
+}
+
+/// `x^n` lane by lane: the scalar `pow`, step for step, so the results are bit-identical.
+pub fn pow8(x: F32x8, n: F32x8) -> F32x8 {
+    use std::f32::consts::{LN_2, LOG2_E, SQRT_2};
+    let splat = F32x8::splat;
+    let bits = to_bits(x);
+    let exponent = F32x8::from_i32x8((bits >> 23) - I32x8::splat(127));
+    let mantissa = from_bits((bits & I32x8::splat(0x007f_ffff)) | I32x8::splat(0x3f80_0000));
+    let halve = mantissa.simd_gt(splat(SQRT_2));
+    let mantissa = halve.select(mantissa * splat(0.5), mantissa);
+    let exponent = halve.select(exponent + splat(1.0), exponent);
+
+    let s = (mantissa - splat(1.0)) / (mantissa + splat(1.0));
+    let s2 = s * s;
+    let series = (((s2 * splat(1.0 / 9.0) + splat(1.0 / 7.0)) * s2 + splat(1.0 / 5.0)) * s2
+        + splat(1.0 / 3.0))
+        * s2
+        + splat(1.0);
+    let log2_x = exponent + splat(2.0) * s * series * splat(LOG2_E);
+
+    let y = (n * log2_x).min(F32x8::ZERO);
+    let invisible = y.simd_lt(splat(-126.0));
+    let k = y.round_ties_even();
+    let z = (y - k) * splat(LN_2);
+    let exp_z = ((((((z * splat(1.0 / 5040.0) + splat(1.0 / 720.0)) * z + splat(1.0 / 120.0))
+        * z
+        + splat(1.0 / 24.0))
+        * z
+        + splat(1.0 / 6.0))
+        * z
+        + splat(0.5))
+        * z
+        + splat(1.0))
+        * z
+        + splat(1.0);
+    let scale = from_bits((k.round_int() + I32x8::splat(127)) << 23);
+    invisible.select(F32x8::ZERO, scale * exp_z)
+}
