@@ -71,7 +71,7 @@ pub fn occluded8(ray: &Ray8, spheres: &Spheres8) -> Mask8 {
             continue;
         };
         for t in [t1, t2] {
-            blocked = blocked | (hit & ray.t_min.simd_lt(t) & t.simd_lt(ray.t_max));
+            blocked |= hit & ray.t_min.simd_lt(t) & t.simd_lt(ray.t_max);
         }
         if !(ray.active & !blocked).any() {
             break;
