@@ -7,7 +7,7 @@ use super::soa::{offset_c8, Spheres8};
 
 /// The two roots of each lane's ray-sphere equation and the lanes where they exist, or `None`
 /// when no active lane comes near the sphere. `a` is `D.D`.
-#[inline]
+#[inline(always)]
 pub fn intersect_ray_sphere8(
     ray: &Ray8,
     a: F32x8,

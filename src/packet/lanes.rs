@@ -53,6 +53,16 @@ pub fn first_lanes(n: usize) -> Mask8 {
     lane.simd_lt(F32x8::splat(n as f32))
 }
 
+/// `table[indices[i]]` in lane `i`.
+#[inline(always)]
+pub fn gather(table: &[f32], indices: &[usize; LANES]) -> F32x8 {
+    let mut lanes = [0.0; LANES];
+    for (lane, &index) in lanes.iter_mut().zip(indices) {
+        *lane = table[index];
+    }
+    F32x8::new(lanes)
+}
+
 /// `magnitude` with the sign of `sign`, lane by lane (`f32::copysign`).
 #[inline]
 pub fn copysign(magnitude: F32x8, sign: F32x8) -> F32x8 {
@@ -75,13 +85,35 @@ pub fn from_bits(bits: I32x8) -> F32x8 {
 /// Each lane widened to f64 (exact).
 #[inline]
 pub fn widen(x: F32x8) -> F64x8 {
-    F64x8::new(x.to_array().map(f64::from))
+    // Spelled out lane by lane: `array::map` is not always inlined, and this form compiles to
+    // one conversion instruction.
+    let a = x.to_array();
+    F64x8::new([
+        a[0] as f64,
+        a[1] as f64,
+        a[2] as f64,
+        a[3] as f64,
+        a[4] as f64,
+        a[5] as f64,
+        a[6] as f64,
+        a[7] as f64,
+    ])
 }
 
 /// Each lane rounded to f32, as `f64 as f32` does.
 #[inline]
 pub fn narrow(x: F64x8) -> F32x8 {
-    F32x8::new(x.to_array().map(|v| v as f32))
+    let a = x.to_array();
+    F32x8::new([
+        a[0] as f32,
+        a[1] as f32,
+        a[2] as f32,
+        a[3] as f32,
+        a[4] as f32,
+        a[5] as f32,
+        a[6] as f32,
+        a[7] as f32,
+    ])
 }
 
 /// Eight `Vec3`s, one per lane.
@@ -108,12 +140,23 @@ impl Vec3x8 {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     pub fn from_array(vectors: [Vec3; LANES]) -> Vec3x8 {
+        Vec3x8::from_fn(|lane| vectors[lane])
+    }
+
+    /// Lane `i` is `f(i)`. (A plain loop: `array::map` and `from_fn` are not always inlined.)
+    #[inline(always)]
+    pub fn from_fn(mut f: impl FnMut(usize) -> Vec3) -> Vec3x8 {
+        let (mut x, mut y, mut z) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        for lane in 0..LANES {
+            let v = f(lane);
+            (x[lane], y[lane], z[lane]) = (v.x, v.y, v.z);
+        }
         Vec3x8 {
-            x: F32x8::new(vectors.map(|v| v.x)),
-            y: F32x8::new(vectors.map(|v| v.y)),
-            z: F32x8::new(vectors.map(|v| v.z)),
+            x: F32x8::new(x),
+            y: F32x8::new(y),
+            z: F32x8::new(z),
         }
     }
 
@@ -124,9 +167,9 @@ impl Vec3x8 {
     }
 
     /// `table[indices[i]]` in lane `i`.
-    #[inline]
+    #[inline(always)]
     pub fn gather(table: &[Vec3], indices: &[usize; LANES]) -> Vec3x8 {
-        Vec3x8::from_array(indices.map(|i| table[i]))
+        Vec3x8::from_fn(|lane| table[indices[lane]])
     }
 
     #[inline]

@@ -33,10 +33,14 @@ impl Hit8 {
     }
 
     /// The sphere index of each lane, 0 where nothing was hit (safe to gather with).
-    #[inline]
+    #[inline(always)]
     pub fn sphere_indices(&self) -> [usize; LANES] {
-        // A float-to-int cast saturates: -1 becomes 0.
-        self.sphere.to_array().map(|i| i as usize)
+        let spheres = self.sphere.max(F32x8::ZERO).round_int().to_array();
+        let mut indices = [0; LANES];
+        for (index, sphere) in indices.iter_mut().zip(spheres) {
+            *index = sphere as usize;
+        }
+        indices
     }
 
     /// Lane `lane` as a scalar hit.

@@ -22,7 +22,8 @@ pub struct Spheres8 {
     pub color: Vec<Vec3>,
     /// The Phong exponent, 0 for matte spheres (masked out by `has_specular`).
     pub specular: Vec<f32>,
-    pub has_specular: Vec<bool>,
+    /// 1 for spheres with a Phong exponent, 0 for matte ones (a float, to gather into lanes).
+    pub has_specular: Vec<f32>,
     pub reflective: Vec<f32>,
 }
 
@@ -51,7 +52,7 @@ impl Spheres8 {
             camera_offset,
             color: spheres.iter().map(|s| s.color).collect(),
             specular: column(|s| s.specular.unwrap_or(0.0)),
-            has_specular: spheres.iter().map(|s| s.specular.is_some()).collect(),
+            has_specular: column(|s| if s.specular.is_some() { 1.0 } else { 0.0 }),
             reflective: column(|s| s.reflective),
         }
     }

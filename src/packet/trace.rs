@@ -8,7 +8,7 @@
 use glam::Vec3;
 
 use super::intersect::closest_intersection8;
-use super::lanes::{count, first_lanes, F32x8, Mask8, Vec3x8, LANES};
+use super::lanes::{count, first_lanes, gather, F32x8, Mask8, Vec3x8, LANES};
 use super::ray::Ray8;
 use super::shade::{compute_lighting8, reflect_ray8};
 use super::soa::Spheres8;
@@ -59,8 +59,8 @@ pub fn trace_ray8(
                 F32x8::splat(-1.0)
             };
             let specular = (
-                F32x8::new(indices.map(|i| spheres.specular[i])),
-                gather_mask(&spheres.has_specular, &indices),
+                gather(&spheres.specular, &indices),
+                gather(&spheres.has_specular, &indices).simd_gt(F32x8::ZERO),
             );
             let lighting = compute_lighting8(
                 scene,
@@ -76,7 +76,7 @@ pub fn trace_ray8(
             let local_color = Vec3x8::gather(&spheres.color, &indices) * lighting;
             color = Vec3x8::select(hit_mask, local_color, background);
 
-            reflective = F32x8::new(indices.map(|i| spheres.reflective[i]));
+            reflective = gather(&spheres.reflective, &indices);
             if used <= depth as usize {
                 bounced = hit_mask & reflective.simd_gt(F32x8::ZERO);
             }
@@ -113,10 +113,6 @@ pub fn trace_ray8(
             level.color,
         )
     })
-}
-
-fn gather_mask(table: &[bool], indices: &[usize; LANES]) -> Mask8 {
-    F32x8::new(indices.map(|i| if table[i] { 1.0 } else { 0.0 })).simd_gt(F32x8::ZERO)
 }
 
 /// The packet backend as the render driver sees it.
