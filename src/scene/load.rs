@@ -1,19 +1,733 @@
 //! TOML scene loading and validation (the contract in SCENES.md).
+//!
+//! Loading has two steps. serde maps the TOML tables onto the `*Table` structs below, which
+//! refuse unknown keys but keep every value as written (a `Value` with its byte span). The
+//! `Checker` then applies the rules and defaults of SCENES.md, so that each problem is reported
+//! at the line and column of the value concerned, under its key path (`spheres[2].radius`), with
+//! the value as the file spells it.
+//!
+//! Two choices SCENES.md leaves open: a light without `intensity` shines at full strength, 1
+//! (SCENES.md does not mark the key required; 1 is demo 01's only light), and a key that belongs
+//! to another light type (`direction` on a point light) is refused like an unknown key, since it
+//! would otherwise be ignored without a word.
 
+use std::marker::PhantomData;
+use std::ops::Range;
 use std::path::Path;
 
-use super::Scene;
+use glam::{Mat3, Vec3};
+use serde::de::value::MapAccessDeserializer;
+use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
+use serde::Deserialize;
+use serde_path_to_error::Segment;
+use toml::Spanned;
+
+use super::{
+    check_depth, check_size, Camera, Light, RenderSettings, Scene, Sphere, MAX_RECURSION_DEPTH,
+    MAX_SIDE,
+};
 use crate::error::{Error, SceneError};
+
+/// A light's intensity when the file gives none.
+const DEFAULT_INTENSITY: f32 = 1.0;
 
 /// Reads and validates a scene file. Every problem becomes a [`SceneError`] naming the file
 /// (and line, column and key where they apply).
 pub fn load_scene(path: &Path) -> Result<Scene, Error> {
-    let _ = path;
-    todo!()
+    let file = path.display().to_string();
+    let refuse = |location, message| {
+        Error::Scene(SceneError {
+            file: file.clone(),
+            location,
+            key: None,
+            message,
+        })
+    };
+    let bytes = match std::fs::read(path) {
+        Ok(bytes) => bytes,
+        // Linux opens a directory and then fails the read; other systems refuse the open.
+        Err(error) if error.kind() == std::io::ErrorKind::IsADirectory || path.is_dir() => {
+            return Err(refuse(None, "is a directory, not a scene file".to_owned()));
+        }
+        Err(error) => return Err(refuse(None, format!("cannot read: {}", io_reason(&error)))),
+    };
+    let source = String::from_utf8(bytes).map_err(|error| {
+        let offset = error.utf8_error().valid_up_to();
+        refuse(
+            Some(line_column(error.as_bytes(), offset)),
+            format!("is not valid UTF-8 (byte {offset})"),
+        )
+    })?;
+    Ok(parse_scene(&source, &file)?)
 }
 
 /// Parses and validates scene text; `file` is the name used in error messages.
+///
+/// Defaults are those of SCENES.md; a light without `intensity` has intensity 1.
 pub fn parse_scene(source: &str, file: &str) -> Result<Scene, SceneError> {
-    let _ = (source, file);
-    todo!()
+    let checker = Checker { source, file };
+    let document = toml::Deserializer::parse(source).map_err(|error| checker.syntax(&error))?;
+    let scene: SceneTable =
+        serde_path_to_error::deserialize(document).map_err(|error| checker.structure(error))?;
+    checker.scene(scene)
+}
+
+/// The description of an I/O error without the OS error code, which means nothing to a user.
+fn io_reason(error: &std::io::Error) -> String {
+    let reason = error.to_string();
+    match reason.find(" (os error ") {
+        Some(end) => reason[..end].to_owned(),
+        None => reason,
+    }
+}
+
+/// The 1-based line and column (in characters) of byte `offset` of `text`.
+///
+/// Works on bytes so that it also serves text that is not valid UTF-8 past `offset`; a
+/// character is counted at its first byte. A byte order mark is not a column of its own.
+fn line_column(text: &[u8], offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line_start = before
+        .iter()
+        .rposition(|&byte| byte == b'\n')
+        .map_or(0, |newline| newline + 1);
+    let line = 1 + before.iter().filter(|&&byte| byte == b'\n').count();
+    let mut current = &before[line_start..];
+    if line_start == 0 {
+        current = current
+            .strip_prefix("\u{feff}".as_bytes())
+            .unwrap_or(current);
+    }
+    let is_char_start = |byte: &&u8| **byte & 0xC0 != 0x80;
+    (line, 1 + current.iter().filter(is_char_start).count())
+}
+
+/// A TOML value as written, before the scene rules give it a meaning. Every scene key takes any
+/// value at first, so that a wrong type is reported with that key's own rule
+/// (`must be an integer from 1 to 32768, got "600"`), not as a generic type mismatch.
+enum Value {
+    Integer(i128),
+    Float(f64),
+    Boolean(bool),
+    String(String),
+    Array(Vec<Spanned<Value>>),
+    Table,
+    Datetime,
+}
+
+impl<'de> Deserialize<'de> for Value {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_any(ValueVisitor)
+    }
+}
+
+struct ValueVisitor;
+
+impl<'de> Visitor<'de> for ValueVisitor {
+    type Value = Value;
+
+    fn expecting(&self, formatter: &mut std::fmt::Formatter) -> std::fmt::Result {
+        formatter.write_str("a TOML value")
+    }
+
+    fn visit_bool<E>(self, value: bool) -> Result<Value, E> {
+        Ok(Value::Boolean(value))
+    }
+
+    fn visit_i64<E>(self, value: i64) -> Result<Value, E> {
+        Ok(Value::Integer(value.into()))
+    }
+
+    // The toml crate passes integers beyond i64 as u64 or i128; as reals they are still usable.
+    fn visit_u64<E>(self, value: u64) -> Result<Value, E> {
+        Ok(Value::Integer(value.into()))
+    }
+
+    fn visit_i128<E>(self, value: i128) -> Result<Value, E> {
+        Ok(Value::Integer(value))
+    }
+
+    fn visit_u128<E: de::Error>(self, value: u128) -> Result<Value, E> {
+        i128::try_from(value)
+            .map(Value::Integer)
+            .map_err(|_| E::custom("integer number overflowed"))
+    }
+
+    fn visit_f64<E>(self, value: f64) -> Result<Value, E> {
+        Ok(Value::Float(value))
+    }
+
+    fn visit_str<E>(self, value: &str) -> Result<Value, E> {
+        Ok(Value::String(value.to_owned()))
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Value, A::Error> {
+        let mut items = Vec::new();
+        while let Some(item) = seq.next_element()? {
+            items.push(item);
+        }
+        Ok(Value::Array(items))
+    }
+
+    // The toml crate passes date-times as maps too; `toml::Value` tells the two apart.
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Value, A::Error> {
+        let value = toml::Value::deserialize(MapAccessDeserializer::new(map))?;
+        Ok(if value.is_datetime() {
+            Value::Datetime
+        } else {
+            Value::Table
+        })
+    }
+}
+
+/// A TOML table deserialised into `T`. serde's derived structs also accept arrays and fill
+/// their fields by position (`render = [600, 400]`); this wrapper accepts tables only.
+struct Table<T>(T);
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for Table<T> {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_map(TableVisitor(PhantomData))
+    }
+}
+
+struct TableVisitor<T>(PhantomData<T>);
+
+impl<'de, T: Deserialize<'de>> Visitor<'de> for TableVisitor<T> {
+    type Value = Table<T>;
+
+    fn expecting(&self, formatter: &mut std::fmt::Formatter) -> std::fmt::Result {
+        formatter.write_str("a table")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Table<T>, A::Error> {
+        T::deserialize(MapAccessDeserializer::new(map)).map(Table)
+    }
+}
+
+/// An array of tables (`[[spheres]]`), each with its span for "missing key" errors.
+struct TableArray<T>(Vec<Spanned<Table<T>>>);
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for TableArray<T> {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_seq(TableArrayVisitor(PhantomData))
+    }
+}
+
+struct TableArrayVisitor<T>(PhantomData<T>);
+
+impl<'de, T: Deserialize<'de>> Visitor<'de> for TableArrayVisitor<T> {
+    type Value = TableArray<T>;
+
+    fn expecting(&self, formatter: &mut std::fmt::Formatter) -> std::fmt::Result {
+        formatter.write_str("an array of tables")
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<TableArray<T>, A::Error> {
+        let mut tables = Vec::new();
+        while let Some(table) = seq.next_element()? {
+            tables.push(table);
+        }
+        Ok(TableArray(tables))
+    }
+}
+
+type Field = Option<Spanned<Value>>;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneTable {
+    render: Option<Table<RenderTable>>,
+    camera: Option<Table<CameraTable>>,
+    spheres: Option<TableArray<SphereTable>>,
+    lights: Option<TableArray<LightTable>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RenderTable {
+    width: Field,
+    height: Field,
+    background: Field,
+    recursion_depth: Field,
+    shadows: Field,
+    epsilon: Field,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct CameraTable {
+    position: Field,
+    rotation: Field,
+    viewport: Field,
+    projection_plane: Field,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SphereTable {
+    center: Field,
+    radius: Field,
+    color: Field,
+    specular: Field,
+    reflective: Field,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LightTable {
+    #[serde(rename = "type")]
+    kind: Field,
+    intensity: Field,
+    position: Field,
+    direction: Field,
+}
+
+const FINITE: &str = "must be a finite number (at most 3.4e38 in magnitude, the f32 range)";
+const POINT: &str = "must be an array of 3 numbers [x, y, z]";
+const RGB: &str = "must be an array of 3 numbers [r, g, b]";
+const CHANNEL: &str = "must be from 0 to 255";
+const LIGHT_TYPES: &str = r#""ambient", "point" or "directional""#;
+
+/// Turns the parsed tables into a [`Scene`], reporting problems against the source text.
+struct Checker<'a> {
+    source: &'a str,
+    file: &'a str,
+}
+
+impl Checker<'_> {
+    fn error(
+        &self,
+        span: Option<Range<usize>>,
+        key: Option<String>,
+        message: String,
+    ) -> SceneError {
+        SceneError {
+            file: self.file.to_owned(),
+            location: span.map(|span| line_column(self.source.as_bytes(), span.start)),
+            key,
+            message,
+        }
+    }
+
+    /// A TOML syntax error (including a key given twice), which has no key path.
+    fn syntax(&self, error: &toml::de::Error) -> SceneError {
+        let message = match (error.message(), error.span()) {
+            ("duplicate key", Some(span)) => format!(
+                "duplicate key `{}`: a key may be set only once in a table",
+                self.text(span)
+            ),
+            (message, _) => format!("invalid TOML: {message}"),
+        };
+        self.error(error.span(), None, message)
+    }
+
+    /// An error from serde: an unknown key, or a table where a value is expected or vice versa.
+    ///
+    /// serde words these with its standard `unknown_field` and `invalid_type` messages; they are
+    /// recast in the loader's "must be ..., got ..." form, and anything else is passed on.
+    fn structure(&self, error: serde_path_to_error::Error<toml::de::Error>) -> SceneError {
+        let key = key_path(error.path());
+        let error = error.into_inner();
+        let found = error.span().map(|span| self.text(span)).unwrap_or_default();
+        let message = error.message();
+        let message = if let Some((field, expected)) = message
+            .strip_prefix("unknown field `")
+            .and_then(|rest| rest.split_once("`, "))
+        {
+            // A date-time reaches a table as a map with one private key.
+            if field.starts_with("$__") {
+                format!("must be a table, got the date-time {found}")
+            } else {
+                format!("is not a known key; {expected}")
+            }
+        } else if let Some((_, expected)) = message
+            .strip_prefix("invalid type: ")
+            .and_then(|rest| rest.split_once(", expected "))
+        {
+            format!("must be {expected}, got {found}")
+        } else {
+            format!("is invalid ({message}), got {found}")
+        };
+        self.error(error.span(), key, message)
+    }
+
+    /// The source text of `span`, on one line and cut short, for quoting in a message.
+    fn text(&self, span: Range<usize>) -> String {
+        const LIMIT: usize = 60;
+        let text = self.source.get(span).unwrap_or_default();
+        let mut quoted = text.split_whitespace().collect::<Vec<_>>().join(" ");
+        if let Some((cut, _)) = quoted.char_indices().nth(LIMIT) {
+            quoted.truncate(cut);
+            quoted.push_str(" ...");
+        }
+        quoted
+    }
+
+    /// How a value was written, for the "got ..." part of a message.
+    fn found(&self, value: &Spanned<Value>) -> String {
+        let text = self.text(value.span());
+        match value.get_ref() {
+            Value::String(_) => format!("the string {text}"),
+            Value::Datetime => format!("the date-time {text}"),
+            Value::Table => "a table".to_owned(),
+            Value::Integer(_) | Value::Float(_) | Value::Boolean(_) | Value::Array(_) => text,
+        }
+    }
+
+    /// `key` (`rule`, e.g. "must be > 0") does not hold for `value`.
+    fn invalid(&self, value: &Spanned<Value>, key: &str, rule: &str) -> SceneError {
+        let message = format!("{rule}, got {}", self.found(value));
+        self.error(Some(value.span()), Some(key.to_owned()), message)
+    }
+
+    /// The value of the required key `name` (`what` describes it) of the table `key` at `table`.
+    fn required<'v>(
+        &self,
+        field: &'v Field,
+        table: Range<usize>,
+        key: &str,
+        name: &str,
+        what: &str,
+    ) -> Result<&'v Spanned<Value>, SceneError> {
+        field.as_ref().ok_or_else(|| {
+            let message = format!("is missing the required key `{name}` ({what})");
+            self.error(Some(table), Some(key.to_owned()), message)
+        })
+    }
+
+    /// A rule shared with the command line, whose messages start with the key's last segment.
+    fn shared_rule(
+        &self,
+        value: &Spanned<Value>,
+        key: &str,
+        rule: Result<(), String>,
+    ) -> Result<(), SceneError> {
+        rule.map_err(|message| {
+            let name = key.rsplit('.').next().unwrap_or(key);
+            let message = message
+                .strip_prefix(name)
+                .map_or(message.as_str(), str::trim_start)
+                .to_owned();
+            self.error(Some(value.span()), Some(key.to_owned()), message)
+        })
+    }
+
+    /// A real number: a TOML integer or float, finite once converted to f32.
+    fn number(&self, value: &Spanned<Value>, key: &str) -> Result<f32, SceneError> {
+        let number = match *value.get_ref() {
+            // Within ±1.7e38, so always finite in f32.
+            Value::Integer(integer) => integer as f32,
+            Value::Float(float) => float as f32,
+            _ => return Err(self.invalid(value, key, "must be a number")),
+        };
+        if number.is_finite() {
+            Ok(number)
+        } else {
+            Err(self.invalid(value, key, FINITE))
+        }
+    }
+
+    /// A real number for which `allowed` holds (`rule` says what that is).
+    fn number_where(
+        &self,
+        value: &Spanned<Value>,
+        key: &str,
+        allowed: impl Fn(f32) -> bool,
+        rule: &str,
+    ) -> Result<f32, SceneError> {
+        let number = self.number(value, key)?;
+        if allowed(number) {
+            Ok(number)
+        } else {
+            Err(self.invalid(value, key, rule))
+        }
+    }
+
+    /// An integer in `u32`; `rule` states the range the caller allows.
+    fn integer(&self, value: &Spanned<Value>, key: &str, rule: &str) -> Result<u32, SceneError> {
+        match *value.get_ref() {
+            Value::Integer(integer) => u32::try_from(integer).ok(),
+            _ => None,
+        }
+        .ok_or_else(|| self.invalid(value, key, rule))
+    }
+
+    /// An array of exactly `N` items, each checked by `item` under the key `key[i]`.
+    fn array<T: Copy + Default, const N: usize>(
+        &self,
+        value: &Spanned<Value>,
+        key: &str,
+        shape: &str,
+        item: impl Fn(&Spanned<Value>, &str) -> Result<T, SceneError>,
+    ) -> Result<[T; N], SceneError> {
+        let items = match value.get_ref() {
+            Value::Array(items) if items.len() == N => items,
+            _ => return Err(self.invalid(value, key, shape)),
+        };
+        let mut checked = [T::default(); N];
+        for (index, (slot, value)) in checked.iter_mut().zip(items).enumerate() {
+            *slot = item(value, &format!("{key}[{index}]"))?;
+        }
+        Ok(checked)
+    }
+
+    fn point(&self, value: &Spanned<Value>, key: &str) -> Result<Vec3, SceneError> {
+        self.array(value, key, POINT, |item, key| self.number(item, key))
+            .map(Vec3::from_array)
+    }
+
+    fn color(&self, value: &Spanned<Value>, key: &str) -> Result<Vec3, SceneError> {
+        let channel = |item: &Spanned<Value>, key: &str| {
+            self.number_where(item, key, |c| (0.0..=255.0).contains(&c), CHANNEL)
+        };
+        self.array(value, key, RGB, channel).map(Vec3::from_array)
+    }
+
+    fn scene(&self, scene: SceneTable) -> Result<Scene, SceneError> {
+        let render = self.render(scene.render.map(|table| table.0).unwrap_or_default())?;
+        let camera = self.camera(scene.camera.map(|table| table.0).unwrap_or_default())?;
+        let spheres = scene.spheres.map_or_else(Vec::new, |array| array.0);
+        let spheres = spheres
+            .iter()
+            .enumerate()
+            .map(|(index, table)| self.sphere(table, &format!("spheres[{index}]")))
+            .collect::<Result<_, _>>()?;
+        let lights = scene.lights.map_or_else(Vec::new, |array| array.0);
+        let lights = lights
+            .iter()
+            .enumerate()
+            .map(|(index, table)| self.light(table, &format!("lights[{index}]")))
+            .collect::<Result<_, _>>()?;
+        Ok(Scene {
+            render,
+            camera,
+            spheres,
+            lights,
+        })
+    }
+
+    fn render(&self, table: RenderTable) -> Result<RenderSettings, SceneError> {
+        let mut render = RenderSettings::default();
+        let side_rule = format!("must be an integer from 1 to {MAX_SIDE}");
+        if let Some(value) = &table.width {
+            render.width = self.integer(value, "render.width", &side_rule)?;
+            // Alone, so that the failing side is the one reported.
+            self.shared_rule(value, "render.width", check_size(render.width, 1))?;
+        }
+        if let Some(value) = &table.height {
+            render.height = self.integer(value, "render.height", &side_rule)?;
+            self.shared_rule(value, "render.height", check_size(1, render.height))?;
+        }
+        check_size(render.width, render.height).map_err(|message| {
+            // Both sides share the blame; it is reported at `height`, or `width` if only it is given.
+            let span = table.height.as_ref().or(table.width.as_ref());
+            self.error(span.map(Spanned::span), Some("render".to_owned()), message)
+        })?;
+        if let Some(value) = &table.background {
+            render.background = self.color(value, "render.background")?;
+        }
+        if let Some(value) = &table.recursion_depth {
+            let key = "render.recursion_depth";
+            let rule = format!("must be an integer from 0 to {MAX_RECURSION_DEPTH}");
+            render.recursion_depth = self.integer(value, key, &rule)?;
+            self.shared_rule(value, key, check_depth(render.recursion_depth))?;
+        }
+        if let Some(value) = &table.shadows {
+            render.shadows = match *value.get_ref() {
+                Value::Boolean(shadows) => shadows,
+                _ => return Err(self.invalid(value, "render.shadows", "must be true or false")),
+            };
+        }
+        if let Some(value) = &table.epsilon {
+            render.epsilon =
+                self.number_where(value, "render.epsilon", |e| e >= 0.0, "must be >= 0")?;
+        }
+        Ok(render)
+    }
+
+    fn camera(&self, table: CameraTable) -> Result<Camera, SceneError> {
+        let mut camera = Camera::default();
+        if let Some(value) = &table.position {
+            camera.position = self.point(value, "camera.position")?;
+        }
+        if let Some(value) = &table.rotation {
+            let row = |row: &Spanned<Value>, key: &str| {
+                let shape = "must be a row of 3 numbers [a, b, c]";
+                self.array(row, key, shape, |item, key| self.number(item, key))
+            };
+            let shape = "must be 3 rows of 3 numbers [[a, b, c], [d, e, f], [g, h, i]]";
+            let rows: [[f32; 3]; 3] = self.array(value, "camera.rotation", shape, row)?;
+            // The file is row-major; glam's arrays are columns.
+            camera.rotation = Mat3::from_cols_array_2d(&rows).transpose();
+        }
+        if let Some(value) = &table.viewport {
+            let size = |item: &Spanned<Value>, key: &str| {
+                self.number_where(item, key, |side| side > 0.0, "must be > 0")
+            };
+            let shape = "must be an array of 2 numbers [width, height]";
+            let [width, height] = self.array(value, "camera.viewport", shape, size)?;
+            camera.viewport = Some((width, height));
+        }
+        if let Some(value) = &table.projection_plane {
+            let key = "camera.projection_plane";
+            camera.projection_plane = self.number_where(value, key, |d| d > 0.0, "must be > 0")?;
+        }
+        Ok(camera)
+    }
+
+    fn sphere(&self, table: &Spanned<Table<SphereTable>>, key: &str) -> Result<Sphere, SceneError> {
+        let sphere = &table.get_ref().0;
+        let span = table.span();
+        let center = self.required(&sphere.center, span.clone(), key, "center", "[x, y, z]")?;
+        let center = self.point(center, &format!("{key}.center"))?;
+        let radius = self.required(&sphere.radius, span.clone(), key, "radius", "a number > 0")?;
+        let radius_key = format!("{key}.radius");
+        let radius = self.number_where(radius, &radius_key, |r| r > 0.0, "must be > 0")?;
+        let what = "[r, g, b], each from 0 to 255";
+        let color = self.required(&sphere.color, span, key, "color", what)?;
+        let color = self.color(color, &format!("{key}.color"))?;
+        let specular = match &sphere.specular {
+            None => None,
+            Some(value) => {
+                let key = format!("{key}.specular");
+                let rule = "must be -1 (matte) or a number >= 0";
+                let specular = self.number_where(value, &key, |s| s == -1.0 || s >= 0.0, rule)?;
+                (specular != -1.0).then_some(specular)
+            }
+        };
+        let reflective = match &sphere.reflective {
+            None => 0.0,
+            Some(value) => {
+                let key = format!("{key}.reflective");
+                let rule = "must be from 0 to 1";
+                self.number_where(value, &key, |r| (0.0..=1.0).contains(&r), rule)?
+            }
+        };
+        Ok(Sphere {
+            center,
+            radius,
+            color,
+            specular,
+            reflective,
+        })
+    }
+
+    fn light(&self, table: &Spanned<Table<LightTable>>, key: &str) -> Result<Light, SceneError> {
+        let light = &table.get_ref().0;
+        let span = table.span();
+        let kind = self.required(&light.kind, span.clone(), key, "type", LIGHT_TYPES)?;
+        let kind = match kind.get_ref() {
+            Value::String(name) if ["ambient", "point", "directional"].contains(&name.as_str()) => {
+                name.as_str()
+            }
+            _ => {
+                let rule = format!("must be {LIGHT_TYPES}");
+                return Err(self.invalid(kind, &format!("{key}.type"), &rule));
+            }
+        };
+        let intensity = match &light.intensity {
+            None => DEFAULT_INTENSITY,
+            Some(value) => {
+                let key = format!("{key}.intensity");
+                self.number_where(value, &key, |i| i >= 0.0, "must be >= 0")?
+            }
+        };
+        // A key of another light type would be ignored without a word; refuse it instead.
+        let keys = match kind {
+            "ambient" => "`type` and `intensity`",
+            "point" => "`type`, `intensity` and `position`",
+            _ => "`type`, `intensity` and `direction`",
+        };
+        for (name, field, owner) in [
+            ("position", &light.position, "point"),
+            ("direction", &light.direction, "directional"),
+        ] {
+            if let (Some(value), true) = (field, kind != owner) {
+                let message = format!("is only for {owner} lights; {kind} lights take {keys}");
+                let key = Some(format!("{key}.{name}"));
+                return Err(self.error(Some(value.span()), key, message));
+            }
+        }
+        match kind {
+            "ambient" => Ok(Light::Ambient { intensity }),
+            "point" => {
+                let what = "[x, y, z], for a point light";
+                let position = self.required(&light.position, span, key, "position", what)?;
+                let position = self.point(position, &format!("{key}.position"))?;
+                Ok(Light::Point {
+                    intensity,
+                    position,
+                })
+            }
+            _ => {
+                let what = "[x, y, z] towards the light, for a directional light";
+                let value = self.required(&light.direction, span, key, "direction", what)?;
+                let key = format!("{key}.direction");
+                let direction = self.point(value, &key)?;
+                if direction == Vec3::ZERO {
+                    return Err(self.invalid(value, &key, "must be non-zero"));
+                }
+                // The lighting divides by |direction|, computed in f32.
+                let length_squared = direction.length_squared();
+                if length_squared == 0.0 || !length_squared.is_finite() {
+                    let rule = "must have a length whose square is a non-zero finite f32 \
+                                (scale it; only its direction matters)";
+                    return Err(self.invalid(value, &key, rule));
+                }
+                Ok(Light::Directional {
+                    intensity,
+                    direction,
+                })
+            }
+        }
+    }
+}
+
+/// serde's key path without the private field names of [`Spanned`] and toml's date-times,
+/// with keys that are not bare TOML keys quoted as TOML would (`render."wi dth"`).
+fn key_path(path: &serde_path_to_error::Path) -> Option<String> {
+    let mut key = String::new();
+    for segment in path.iter() {
+        match segment {
+            Segment::Seq { index } => key.push_str(&format!("[{index}]")),
+            Segment::Map { key: name } | Segment::Enum { variant: name } => {
+                if name.starts_with("$__") {
+                    continue;
+                }
+                if !key.is_empty() {
+                    key.push('.');
+                }
+                let bare = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+                if !name.is_empty() && name.chars().all(bare) {
+                    key.push_str(name);
+                } else {
+                    key.push_str(&format!("{name:?}"));
+                }
+            }
+            Segment::Unknown => {}
+        }
+    }
+    (!key.is_empty()).then_some(key)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::line_column;
+
+    #[test]
+    fn line_column_counts_lines_and_characters_from_one() {
+        let text = "ab\r\nçd\n".as_bytes();
+        assert_eq!(line_column(text, 0), (1, 1));
+        assert_eq!(line_column(text, 2), (1, 3));
+        // ç is two bytes, one column.
+        assert_eq!(line_column(text, 6), (2, 2));
+        // End of file, after the last newline: the empty last line.
+        assert_eq!(line_column(text, text.len()), (3, 1));
+        assert_eq!(line_column(text, usize::MAX), (3, 1));
+    }
+
+    #[test]
+    fn line_column_skips_a_byte_order_mark() {
+        assert_eq!(line_column("\u{feff}ab".as_bytes(), 4), (1, 2));
+    }
 }
