@@ -36,7 +36,7 @@ impl std::error::Error for SceneError {}
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The scene cannot be used; nothing was traced.
-    #[error("{0}")]
+    #[error(transparent)]
     Scene(#[from] SceneError),
     /// A file could not be read or written.
     #[error("{}: {source}", path.display())]

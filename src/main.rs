@@ -62,7 +62,7 @@ struct RenderArgs {
     #[arg(long, default_value_t = 0)]
     threads: usize,
     /// Tracing backend.
-    #[arg(long, value_enum, default_value_t = BackendArg::Scalar)]
+    #[arg(long, value_enum, default_value_t = BackendArg::Packet)]
     backend: BackendArg,
     /// Print the figures of each image on stdout in this format.
     #[arg(long, value_enum)]
@@ -71,7 +71,9 @@ struct RenderArgs {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum BackendArg {
+    /// The one-ray-at-a-time reference.
     Scalar,
+    /// 8 rays per SIMD packet; the same image, byte for byte.
     Packet,
 }
 
@@ -236,7 +238,7 @@ fn summary_line(
         scene.render.width,
         scene.render.height,
         backend.name(),
-        raypack::packet::instruction_set(),
+        simd_of(backend),
         threads,
         if threads == 1 { "" } else { "s" },
         rays.primary,
@@ -245,6 +247,14 @@ fn summary_line(
         stats.elapsed.as_secs_f64(),
         stats.mrays_per_second(),
     )
+}
+
+/// The SIMD a backend traces with, for reports.
+fn simd_of(backend: Backend) -> &'static str {
+    match backend {
+        Backend::Scalar => "1 lane",
+        Backend::Packet => raypack::packet::instruction_set(),
+    }
 }
 
 fn stats_json(
@@ -262,7 +272,7 @@ fn stats_json(
         "height": scene.render.height,
         "recursion_depth": scene.render.recursion_depth,
         "backend": backend.name(),
-        "simd": raypack::packet::instruction_set(),
+        "simd": simd_of(backend),
         "threads": threads,
         "seconds": stats.elapsed.as_secs_f64(),
         "rays_primary": stats.rays.primary,
