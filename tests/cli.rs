@@ -1,0 +1,244 @@
+//! The `raypack` binary as scripts see it: exit codes, messages, files written or not.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn raypack(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_raypack"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+const SMALL_SCENE: &str = "[render]\nwidth = 20\nheight = 10\n\n[[spheres]]\ncenter = [0, 0, 3]\n\
+radius = 1\ncolor = [255, 0, 0]\n\n[[lights]]\ntype = \"ambient\"\nintensity = 1\n";
+
+#[test]
+fn renders_the_built_in_scene_by_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = raypack(&["render", "--width", "24", "--height", "12"], dir.path());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let image = image::open(dir.path().join("render.png")).unwrap();
+    assert_eq!((image.width(), image.height()), (24, 12));
+    // The summary line: size, backend, SIMD, rays by kind, Mrays/s.
+    let summary = stderr(&out);
+    for part in [
+        "24x12",
+        "packet",
+        "primary",
+        "shadow",
+        "reflection",
+        "Mrays/s",
+    ] {
+        assert!(summary.contains(part), "{part:?} missing from {summary:?}");
+    }
+}
+
+#[test]
+fn stats_json_has_the_documented_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("s.toml"), SMALL_SCENE).unwrap();
+    for backend in ["scalar", "packet"] {
+        let out = raypack(
+            &[
+                "render",
+                "s.toml",
+                "-o",
+                "s.ppm",
+                "--backend",
+                backend,
+                "--stats",
+                "json",
+                "--threads",
+                "1",
+            ],
+            dir.path(),
+        );
+        assert!(out.status.success(), "{}", stderr(&out));
+        let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(stats["scene"], "s.toml");
+        assert_eq!(stats["backend"], backend);
+        assert_eq!(
+            (stats["width"].as_u64(), stats["height"].as_u64()),
+            (Some(20), Some(10))
+        );
+        assert_eq!(stats["threads"], 1);
+        assert_eq!(stats["rays_primary"], 200);
+        // No point or directional light: no shadow rays; nothing reflective: no bounces.
+        assert_eq!(
+            (
+                stats["rays_shadow"].as_u64(),
+                stats["rays_reflection"].as_u64()
+            ),
+            (Some(0), Some(0))
+        );
+        assert!(stats["seconds"].as_f64().unwrap() > 0.0);
+        assert!(stats["mrays_per_s"].as_f64().unwrap() > 0.0);
+        let ppm = std::fs::read(dir.path().join("s.ppm")).unwrap();
+        assert!(ppm.starts_with(b"P6"), "binary PPM");
+    }
+}
+
+#[test]
+fn a_bad_scene_exits_3_names_file_and_line_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = SMALL_SCENE.replace("radius = 1", "radius = -2");
+    std::fs::write(dir.path().join("bad.toml"), scene).unwrap();
+    let out = raypack(&["render", "bad.toml", "-o", "out.png"], dir.path());
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    let message = stderr(&out);
+    assert!(
+        message.contains("bad.toml:7:10: spheres[0].radius"),
+        "{message}"
+    );
+    assert!(
+        message.contains("> 0") && message.contains("-2"),
+        "{message}"
+    );
+    assert_eq!(
+        files_in(dir.path()),
+        ["bad.toml"],
+        "no image, no temporary file"
+    );
+}
+
+#[test]
+fn a_failed_render_keeps_the_previous_image() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("out.png"), b"previous").unwrap();
+    std::fs::write(dir.path().join("bad.toml"), "[render]\nwidth = 0\n").unwrap();
+    let out = raypack(&["render", "bad.toml", "-o", "out.png"], dir.path());
+    assert_eq!(out.status.code(), Some(3));
+    assert_eq!(
+        std::fs::read(dir.path().join("out.png")).unwrap(),
+        b"previous"
+    );
+}
+
+#[test]
+fn missing_scene_file_and_directory_are_invalid_scenes() {
+    let dir = tempfile::tempdir().unwrap();
+    for target in ["nope.toml", "."] {
+        let out = raypack(&["render", target, "-o", "x.png"], dir.path());
+        assert_eq!(out.status.code(), Some(3), "{target}: {}", stderr(&out));
+        assert!(stderr(&out).contains(target), "{}", stderr(&out));
+    }
+    assert!(files_in(dir.path()).is_empty());
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    for args in [
+        &["render", "-o", "out.jpg"][..],
+        &["render", "--width", "0"],
+        &["render", "--depth", "65"],
+        &["render", "--backend", "gpu"],
+        &["render", "--width", "32768", "--height", "32768"],
+        &["frobnicate"],
+        &["check"],
+    ] {
+        let out = raypack(args, dir.path());
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
+    }
+    let out = raypack(&["render", "-o", "out.jpg"], dir.path());
+    assert!(stderr(&out).contains(".png or .ppm"), "{}", stderr(&out));
+    assert!(files_in(dir.path()).is_empty());
+}
+
+#[test]
+fn a_missing_output_folder_fails_before_tracing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = raypack(&["render", "-o", "no/such/folder/x.png"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("does not exist"), "{}", stderr(&out));
+    assert!(!stderr(&out).contains("Mrays/s"), "nothing was traced");
+}
+
+#[test]
+fn check_reports_every_scene_and_exits_3_if_any_is_invalid() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("good.toml"), SMALL_SCENE).unwrap();
+    std::fs::write(dir.path().join("bad.toml"), "[[lights]]\ntype = \"spot\"\n").unwrap();
+    let out = raypack(&["check", "good.toml", "bad.toml"], dir.path());
+    assert_eq!(out.status.code(), Some(3));
+    let message = stderr(&out);
+    assert!(message.contains("good.toml: ok"), "{message}");
+    assert!(message.contains("bad.toml:2:"), "{message}");
+    assert!(message.contains("spot"), "{message}");
+    let out = raypack(&["check", "good.toml"], dir.path());
+    assert!(out.status.success());
+}
+
+#[test]
+fn diff_reports_and_enforces_limits() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut a = image::RgbImage::new(4, 2);
+    let mut b = a.clone();
+    a.put_pixel(1, 0, image::Rgb([10, 10, 10]));
+    b.put_pixel(1, 0, image::Rgb([12, 10, 10]));
+    b.put_pixel(3, 1, image::Rgb([0, 1, 0]));
+    a.save(dir.path().join("a.png")).unwrap();
+    b.save(dir.path().join("b.png")).unwrap();
+
+    let out = raypack(
+        &["diff", "a.png", "b.png", "--heatmap", "heat.png"],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let report = String::from_utf8_lossy(&out.stdout);
+    assert!(report.contains("pixels: 8"), "{report}");
+    assert!(report.contains("identical: 6 (75.0000%)"), "{report}");
+    assert!(report.contains("off by more than 1: 1"), "{report}");
+    assert!(report.contains("max channel difference: 2"), "{report}");
+    let heat = image::open(dir.path().join("heat.png")).unwrap().to_rgb8();
+    assert_eq!(heat.get_pixel(0, 0).0, [0, 0, 0], "equal pixels are black");
+    assert_ne!(heat.get_pixel(1, 0).0, [0, 0, 0]);
+
+    for (args, code) in [
+        (&["--max-diff", "2"][..], 0),
+        (&["--max-diff", "1"], 1),
+        (&["--min-identical", "75"], 0),
+        (&["--min-identical", "80"], 1),
+    ] {
+        let out = raypack(
+            &[&["diff", "a.png", "b.png"][..], args].concat(),
+            dir.path(),
+        );
+        assert_eq!(out.status.code(), Some(code), "{args:?}: {}", stderr(&out));
+    }
+    image::RgbImage::new(3, 3)
+        .save(dir.path().join("c.png"))
+        .unwrap();
+    let out = raypack(&["diff", "a.png", "c.png"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("differ in size"), "{}", stderr(&out));
+}
+
+#[test]
+fn version_names_the_simd_instruction_set() {
+    let out = raypack(&["--version"], Path::new("."));
+    let version = String::from_utf8_lossy(&out.stdout);
+    assert!(version.contains("lanes"), "{version}");
+}
+
+#[test]
+fn help_documents_the_exit_codes() {
+    let out = raypack(&["render", "--help"], Path::new("."));
+    let help = String::from_utf8_lossy(&out.stdout);
+    assert!(help.contains("3 invalid scene"), "{help}");
+}
