@@ -25,7 +25,12 @@ pub fn intersect_ray_sphere8(
         return None;
     }
     let q = -(b + copysign(discriminant.sqrt(), b));
-    let c = if ray.from_camera {
+    // A lane on the sphere has c = 0 exactly; the others need it from f64, unless no such
+    // lane is left (a reflection or shadow packet leaving this very sphere).
+    let off_sphere = hit & !on_sphere;
+    let c = if !off_sphere.any() {
+        F32x8::ZERO
+    } else if ray.from_camera {
         F32x8::splat(spheres.camera_offset[index])
     } else {
         offset_c8(
@@ -34,8 +39,11 @@ pub fn intersect_ray_sphere8(
             spheres.radius_squared_f64[index],
         )
     };
-    let t1 = on_sphere.select(F32x8::ZERO, c / q);
-    let t2 = on_sphere.select(F32x8::splat(-2.0) * b / a, q / a);
+    // On the sphere the roots are 0 and -2b'/a. Selecting the numerators before dividing
+    // gives the same quotients with two divisions instead of four. (0 / q is 0 or NaN, and
+    // either is rejected like the scalar 0: a ray with an origin sphere has t_min > 0.)
+    let t1 = on_sphere.select(F32x8::ZERO, c) / q;
+    let t2 = on_sphere.select(F32x8::splat(-2.0) * b, q) / a;
     Some((hit, t1, t2))
 }
 

@@ -8,7 +8,7 @@ use super::soa::Spheres8;
 use crate::scene::{Light, Scene};
 
 /// The light intensity arriving at each lane's `point`, for the lanes in `lit`.
-/// `exponent` and `has_specular` are each lane's sphere's Phong exponent; `shadow_rays` counts
+/// `specular` is each lane's sphere's Phong exponent, negative for matte; `shadow_rays` counts
 /// one shadow ray per lane in `lit` and non-ambient light.
 #[allow(clippy::too_many_arguments)]
 pub fn compute_lighting8(
@@ -17,11 +17,12 @@ pub fn compute_lighting8(
     point: Vec3x8,
     normal: Vec3x8,
     view: Vec3x8,
-    (exponent, has_specular): (F32x8, Mask8),
+    specular: F32x8,
     origin_sphere: F32x8,
     lit: Mask8,
     shadow_rays: &mut u64,
 ) -> F32x8 {
+    let has_specular = specular.simd_ge(F32x8::ZERO);
     let mut intensity = F32x8::ZERO;
     let length_n = normal.length();
     let length_v = view.length();
@@ -71,13 +72,13 @@ pub fn compute_lighting8(
             intensity,
         );
 
-        let specular = unblocked & has_specular;
-        if specular.any() {
+        let highlight = unblocked & has_specular;
+        if highlight.any() {
             let vec_r = reflect_ray8(vec_l, normal);
             let r_dot_v = vec_r.dot(view);
-            let specular = specular & r_dot_v.simd_gt(F32x8::ZERO);
-            intensity = specular.select(
-                intensity + light_intensity * pow8(r_dot_v / (vec_r.length() * length_v), exponent),
+            let highlight = highlight & r_dot_v.simd_gt(F32x8::ZERO);
+            intensity = highlight.select(
+                intensity + light_intensity * pow8(r_dot_v / (vec_r.length() * length_v), specular),
                 intensity,
             );
         }

@@ -3,7 +3,7 @@
 
 use glam::{DVec3, Vec3};
 
-use super::lanes::{F32x8, F64x8, Vec3x8};
+use super::lanes::{F32x8, F64x8, Vec3x8, LANES};
 use crate::scene::{Scene, Sphere};
 
 /// One column per sphere attribute. A packet tests its 8 rays against one sphere at a time, so
@@ -19,12 +19,41 @@ pub struct Spheres8 {
     pub radius_squared_f64: Vec<f64>,
     /// The offset of the camera position: the same for every primary ray of the frame.
     pub camera_offset: Vec<f32>,
-    pub color: Vec<Vec3>,
-    /// The Phong exponent, 0 for matte spheres (masked out by `has_specular`).
-    pub specular: Vec<f32>,
-    /// 1 for spheres with a Phong exponent, 0 for matte ones (a float, to gather into lanes).
-    pub has_specular: Vec<f32>,
-    pub reflective: Vec<f32>,
+    /// What shading needs of the sphere a lane hit, one record of 8 floats per sphere, so
+    /// gathering it for a packet is 8 loads and a transpose ([`Surface8::gather`]).
+    pub surface: Vec<[f32; LANES]>,
+}
+
+/// The shading attributes of the spheres a packet's lanes hit.
+#[derive(Debug, Clone, Copy)]
+pub struct Surface8 {
+    pub center: Vec3x8,
+    pub color: Vec3x8,
+    /// The Phong exponent; negative (-1) for matte spheres.
+    pub specular: F32x8,
+    pub reflective: F32x8,
+}
+
+impl Surface8 {
+    /// The record of each lane's sphere: `surfaces[indices[lane]]`.
+    #[inline(always)]
+    pub fn gather(surfaces: &[[f32; LANES]], indices: &[usize; LANES]) -> Surface8 {
+        let records = indices.map(|index| F32x8::new(surfaces[index]));
+        let [cx, cy, cz, r, g, b, specular, reflective] = F32x8::transpose(records);
+        Surface8 {
+            center: Vec3x8 { x: cx, y: cy, z: cz },
+            color: Vec3x8 { x: r, y: g, z: b },
+            specular,
+            reflective,
+        }
+    }
+}
+
+/// A sphere's shading record: centre, colour, Phong exponent (-1 = matte), reflectivity.
+fn surface_record(sphere: &Sphere) -> [f32; LANES] {
+    let (c, k) = (sphere.center, sphere.color);
+    let specular = sphere.specular.unwrap_or(-1.0);
+    [c.x, c.y, c.z, k.x, k.y, k.z, specular, sphere.reflective]
 }
 
 impl Spheres8 {
@@ -50,10 +79,7 @@ impl Spheres8 {
             center_f64,
             radius_squared_f64,
             camera_offset,
-            color: spheres.iter().map(|s| s.color).collect(),
-            specular: column(|s| s.specular.unwrap_or(0.0)),
-            has_specular: column(|s| if s.specular.is_some() { 1.0 } else { 0.0 }),
-            reflective: column(|s| s.reflective),
+            surface: spheres.iter().map(surface_record).collect(),
         }
     }
 

@@ -8,11 +8,11 @@
 use glam::Vec3;
 
 use super::intersect::closest_intersection8;
-use super::lanes::{count, first_lanes, gather, F32x8, Mask8, Vec3x8, LANES};
+use super::lanes::{count, first_lanes, F32x8, Mask8, Vec3x8, LANES};
 use super::ray::Ray8;
 use super::shade::{compute_lighting8, reflect_ray8};
-use super::soa::Spheres8;
-use crate::scalar::{Ray, RayCounts};
+use super::soa::{Spheres8, Surface8};
+use crate::scalar::RayCounts;
 use crate::scene::{Scene, Viewport};
 
 /// What one bounce level left for the back-to-front combination.
@@ -47,36 +47,31 @@ pub fn trace_ray8(
         let mut color = background;
         let mut reflective = F32x8::ZERO;
         if hit_mask.any() {
-            let indices = hit.sphere_indices();
-            let center = Vec3x8::gather(&spheres.center, &indices);
+            let surface = Surface8::gather(&spheres.surface, &hit.sphere_indices());
             let point = ray.origin + ray.direction * hit.t;
-            let normal = point - center;
+            let normal = point - surface.center;
             let normal = normal * (F32x8::ONE / normal.length());
             let view = -ray.direction;
-            let surface = if scene.render.epsilon > 0.0 {
+            let origin_sphere = if scene.render.epsilon > 0.0 {
                 hit.sphere
             } else {
                 F32x8::splat(-1.0)
             };
-            let specular = (
-                gather(&spheres.specular, &indices),
-                gather(&spheres.has_specular, &indices).simd_gt(F32x8::ZERO),
-            );
             let lighting = compute_lighting8(
                 scene,
                 spheres,
                 point,
                 normal,
                 view,
-                specular,
-                surface,
+                surface.specular,
+                origin_sphere,
                 hit_mask,
                 &mut counts.shadow,
             );
-            let local_color = Vec3x8::gather(&spheres.color, &indices) * lighting;
+            let local_color = surface.color * lighting;
             color = Vec3x8::select(hit_mask, local_color, background);
 
-            reflective = gather(&spheres.reflective, &indices);
+            reflective = surface.reflective;
             if used <= depth as usize {
                 bounced = hit_mask & reflective.simd_gt(F32x8::ZERO);
             }
@@ -87,7 +82,7 @@ pub fn trace_ray8(
                     direction: reflect_ray8(view, normal),
                     t_min: epsilon,
                     t_max: F32x8::splat(f32::INFINITY),
-                    origin_sphere: surface,
+                    origin_sphere,
                     active: bounced,
                     from_camera: false,
                 };
@@ -145,25 +140,16 @@ impl<'a> PacketBackend<'a> {
             };
             depth as usize + 1
         ];
-        let camera = &self.scene.camera;
         for (packet, pixels) in (0u32..).zip(out.chunks_mut(LANES)) {
-            let first_column = packet * LANES as u32;
-            let last_column = first_column + pixels.len() as u32 - 1;
-            let rays: [Ray; LANES] = std::array::from_fn(|lane| {
-                // Missing lanes repeat the last pixel: valid numbers, masked out.
-                let column = (first_column + lane as u32).min(last_column);
-                Ray::primary(
-                    camera.position,
-                    self.viewport.direction(column, row),
-                    camera.projection_plane,
-                )
-            });
+            // Lanes past the right edge trace real (off-image) directions, masked out.
             let active = first_lanes(pixels.len());
-            let primary = Ray8 {
+            let primary = Ray8::primary(
+                &self.scene.camera,
+                &self.viewport,
+                packet * LANES as u32,
+                row,
                 active,
-                from_camera: true,
-                ..Ray8::from(rays)
-            };
+            );
             counts.primary += count(active);
             let colors = trace_ray8(
                 self.scene,

@@ -28,15 +28,18 @@ impl Default for Camera {
 
 /// Maps canvas pixels to primary-ray directions for one image size.
 ///
-/// Both backends take their primary rays from here, so they start from identical directions.
+/// [`Viewport::direction`] is the definition; the packet backend evaluates the same operations
+/// in the same order for 8 columns at once, from these fields.
 #[derive(Debug, Clone, Copy)]
 pub struct Viewport {
-    rotation: Mat3,
-    viewport_width: f32,
-    viewport_height: f32,
-    width: f32,
-    height: f32,
-    distance: f32,
+    pub rotation: Mat3,
+    pub viewport_width: f32,
+    pub viewport_height: f32,
+    /// Image width and height, as floats.
+    pub width: f32,
+    pub height: f32,
+    /// The projection plane distance `d`.
+    pub distance: f32,
 }
 
 impl Viewport {
@@ -59,12 +62,13 @@ impl Viewport {
     #[inline]
     pub fn direction(&self, column: u32, row: u32) -> Vec3 {
         let x = column as f32 - self.width / 2.0;
+        self.rotation * Vec3::new(x * self.viewport_width / self.width, self.row_y(row), self.distance)
+    }
+
+    /// The viewport `y` of row `row` (before rotation), shared by every pixel of the row.
+    #[inline]
+    pub fn row_y(&self, row: u32) -> f32 {
         let y = self.height / 2.0 - 1.0 - row as f32;
-        self.rotation
-            * Vec3::new(
-                x * self.viewport_width / self.width,
-                y * self.viewport_height / self.height,
-                self.distance,
-            )
+        y * self.viewport_height / self.height
     }
 }
