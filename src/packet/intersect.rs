@@ -5,19 +5,26 @@ use super::lanes::{copysign, none, F32x8, Mask8, Vec3x8};
 use super::ray::{Hit8, Ray8};
 use super::soa::{offset_c8, Spheres8};
 
+/// `D.D` and its reciprocal, lane by lane (the scalar `direction_scale`).
+#[inline(always)]
+pub fn direction_scale8(direction: Vec3x8) -> (F32x8, F32x8) {
+    let a = direction.dot(direction);
+    (a, F32x8::ONE / a)
+}
+
 /// The two roots of each lane's ray-sphere equation and the lanes where they exist, or `None`
-/// when no active lane comes near the sphere. `a` is `D.D`.
+/// when no active lane comes near the sphere. `(a, inv_a)` is [`direction_scale8`].
 #[inline(always)]
 pub fn intersect_ray_sphere8(
     ray: &Ray8,
-    a: F32x8,
+    (a, inv_a): (F32x8, F32x8),
     spheres: &Spheres8,
     index: usize,
 ) -> Option<(Mask8, F32x8, F32x8)> {
     let oc = ray.origin - Vec3x8::splat(spheres.center[index]);
     let b = oc.dot(ray.direction);
     let on_sphere = ray.origin_sphere.simd_eq(F32x8::splat(index as f32));
-    let closest_approach = oc - ray.direction * (b / a);
+    let closest_approach = oc - ray.direction * (b * inv_a);
     let discriminant =
         a * (F32x8::splat(spheres.radius_squared[index]) - closest_approach.dot(closest_approach));
     let hit = (!discriminant.simd_lt(F32x8::ZERO) | on_sphere) & ray.active;
@@ -39,17 +46,17 @@ pub fn intersect_ray_sphere8(
             spheres.radius_squared_f64[index],
         )
     };
-    // On the sphere the roots are 0 and -2b'/a. Selecting the numerators before dividing
-    // gives the same quotients with two divisions instead of four. (0 / q is 0 or NaN, and
-    // either is rejected like the scalar 0: a ray with an origin sphere has t_min > 0.)
+    // On the sphere the roots are 0 and -2b'/a. Selecting the numerators first gives the
+    // scalar quotients with one division instead of two. (0 / q is 0 or NaN, and either is
+    // rejected like the scalar 0: a ray with an origin sphere has t_min > 0.)
     let t1 = on_sphere.select(F32x8::ZERO, c) / q;
-    let t2 = on_sphere.select(F32x8::splat(-2.0) * b, q) / a;
+    let t2 = on_sphere.select(F32x8::splat(-2.0) * b, q) * inv_a;
     Some((hit, t1, t2))
 }
 
 /// The nearest sphere each active lane hits within `(t_min, t_max)`.
 pub fn closest_intersection8(ray: &Ray8, spheres: &Spheres8) -> Hit8 {
-    let a = ray.direction.dot(ray.direction);
+    let a = direction_scale8(ray.direction);
     let mut sphere = F32x8::splat(-1.0);
     let mut closest_t = ray.t_max;
     for index in 0..spheres.len() {
@@ -72,7 +79,7 @@ pub fn closest_intersection8(ray: &Ray8, spheres: &Spheres8) -> Hit8 {
 /// The active lanes whose ray is blocked within `(t_min, t_max)`: the shadow test. Stops as
 /// soon as every active lane is blocked.
 pub fn occluded8(ray: &Ray8, spheres: &Spheres8) -> Mask8 {
-    let a = ray.direction.dot(ray.direction);
+    let a = direction_scale8(ray.direction);
     let mut blocked = none();
     for index in 0..spheres.len() {
         let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, a, spheres, index) else {

@@ -41,7 +41,11 @@ impl Surface8 {
         let records = indices.map(|index| F32x8::new(surfaces[index]));
         let [cx, cy, cz, r, g, b, specular, reflective] = F32x8::transpose(records);
         Surface8 {
-            center: Vec3x8 { x: cx, y: cy, z: cz },
+            center: Vec3x8 {
+                x: cx,
+                y: cy,
+                z: cz,
+            },
             color: Vec3x8 { x: r, y: g, z: b },
             specular,
             reflective,

@@ -28,27 +28,41 @@ pub fn offset_c(origin: Vec3, sphere: &Sphere) -> f32 {
     (oc.dot(oc) - radius * radius) as f32
 }
 
-/// The two roots of the ray-sphere equation, or `None` when the ray misses.
-/// `a` is `D.D`, shared by every sphere the ray is tested against.
+/// `D.D` and its reciprocal: per ray, shared by every sphere the ray is tested against. Dividing
+/// by `a` is multiplying by `1 / a` here, in both backends: one division per ray instead of
+/// several per sphere, which is what SIMD division throughput asks for.
 #[inline]
-pub fn intersect_ray_sphere(ray: &Ray, a: f32, sphere: &Sphere, index: u32) -> Option<(f32, f32)> {
+pub fn direction_scale(direction: Vec3) -> (f32, f32) {
+    let a = direction.dot(direction);
+    (a, 1.0 / a)
+}
+
+/// The two roots of the ray-sphere equation, or `None` when the ray misses.
+/// `(a, inv_a)` is [`direction_scale`] of the ray's direction.
+#[inline]
+pub fn intersect_ray_sphere(
+    ray: &Ray,
+    (a, inv_a): (f32, f32),
+    sphere: &Sphere,
+    index: u32,
+) -> Option<(f32, f32)> {
     let oc = ray.origin - sphere.center;
     let b = oc.dot(ray.direction);
     if ray.origin_sphere == Some(index) {
-        return Some((0.0, -2.0 * b / a));
+        return Some((0.0, -2.0 * b * inv_a));
     }
-    let closest_approach = oc - (b / a) * ray.direction;
+    let closest_approach = oc - (b * inv_a) * ray.direction;
     let discriminant = a * (sphere.radius * sphere.radius - closest_approach.dot(closest_approach));
     if discriminant < 0.0 {
         return None;
     }
     let q = -(b + discriminant.sqrt().copysign(b));
-    Some((offset_c(ray.origin, sphere) / q, q / a))
+    Some((offset_c(ray.origin, sphere) / q, q * inv_a))
 }
 
 /// The nearest sphere the ray hits within `(t_min, t_max)`.
 pub fn closest_intersection(ray: &Ray, spheres: &[Sphere]) -> Option<Hit> {
-    let a = ray.direction.dot(ray.direction);
+    let a = direction_scale(ray.direction);
     let mut closest: Option<Hit> = None;
     let mut closest_t = ray.t_max;
     for (index, sphere) in (0u32..).zip(spheres) {
@@ -68,7 +82,7 @@ pub fn closest_intersection(ray: &Ray, spheres: &[Sphere]) -> Option<Hit> {
 /// Whether anything blocks the ray within `(t_min, t_max)`: the shadow test. The book asks
 /// ClosestIntersection; any hit gives the same answer, so this stops at the first.
 pub fn occluded(ray: &Ray, spheres: &[Sphere]) -> bool {
-    let a = ray.direction.dot(ray.direction);
+    let a = direction_scale(ray.direction);
     (0u32..).zip(spheres).any(|(index, sphere)| {
         intersect_ray_sphere(ray, a, sphere, index)
             .is_some_and(|(t1, t2)| [t1, t2].iter().any(|&t| ray.t_min < t && t < ray.t_max))

@@ -62,7 +62,12 @@ impl Viewport {
     #[inline]
     pub fn direction(&self, column: u32, row: u32) -> Vec3 {
         let x = column as f32 - self.width / 2.0;
-        self.rotation * Vec3::new(x * self.viewport_width / self.width, self.row_y(row), self.distance)
+        self.rotation
+            * Vec3::new(
+                x * self.viewport_width / self.width,
+                self.row_y(row),
+                self.distance,
+            )
     }
 
     /// The viewport `y` of row `row` (before rotation), shared by every pixel of the row.
