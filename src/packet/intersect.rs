@@ -3,7 +3,7 @@
 
 use super::lanes::{copysign, none, F32x8, Mask8, Vec3x8};
 use super::ray::{Hit8, Ray8};
-use super::soa::{offset_c8, Spheres8};
+use super::soa::{offset_c8, SphereConstants, Spheres8};
 
 /// `D.D` and its reciprocal, lane by lane (the scalar `direction_scale`).
 #[inline(always)]
@@ -18,15 +18,15 @@ pub fn direction_scale8(direction: Vec3x8) -> (F32x8, F32x8) {
 pub fn intersect_ray_sphere8(
     ray: &Ray8,
     (a, inv_a): (F32x8, F32x8),
-    spheres: &Spheres8,
+    sphere: &SphereConstants,
     index: usize,
 ) -> Option<(Mask8, F32x8, F32x8)> {
-    let oc = ray.origin - Vec3x8::splat(spheres.center[index]);
+    let oc = ray.origin - Vec3x8::splat(sphere.center);
     let b = oc.dot(ray.direction);
     let on_sphere = ray.origin_sphere.simd_eq(F32x8::splat(index as f32));
     let closest_approach = oc - ray.direction * (b * inv_a);
     let discriminant =
-        a * (F32x8::splat(spheres.radius_squared[index]) - closest_approach.dot(closest_approach));
+        a * (F32x8::splat(sphere.radius_squared) - closest_approach.dot(closest_approach));
     let hit = (!discriminant.simd_lt(F32x8::ZERO) | on_sphere) & ray.active;
     if !hit.any() {
         return None;
@@ -38,13 +38,9 @@ pub fn intersect_ray_sphere8(
     let c = if !off_sphere.any() {
         F32x8::ZERO
     } else if ray.from_camera {
-        F32x8::splat(spheres.camera_offset[index])
+        F32x8::splat(sphere.camera_offset)
     } else {
-        offset_c8(
-            ray.origin,
-            spheres.center_f64[index],
-            spheres.radius_squared_f64[index],
-        )
+        offset_c8(ray.origin, sphere.center_f64, sphere.radius_squared_f64)
     };
     // On the sphere the roots are 0 and -2b'/a. Selecting the numerators first gives the
     // scalar quotients with one division instead of two. (0 / q is 0 or NaN, and either is
@@ -57,21 +53,21 @@ pub fn intersect_ray_sphere8(
 /// The nearest sphere each active lane hits within `(t_min, t_max)`.
 pub fn closest_intersection8(ray: &Ray8, spheres: &Spheres8) -> Hit8 {
     let a = direction_scale8(ray.direction);
-    let mut sphere = F32x8::splat(-1.0);
+    let mut closest_sphere = F32x8::splat(-1.0);
     let mut closest_t = ray.t_max;
-    for index in 0..spheres.len() {
-        let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, a, spheres, index) else {
+    for (index, sphere) in spheres.constants.iter().enumerate() {
+        let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, a, sphere, index) else {
             continue;
         };
         let index_lanes = F32x8::splat(index as f32);
         for t in [t1, t2] {
             let closer = hit & ray.t_min.simd_lt(t) & t.simd_lt(closest_t);
             closest_t = closer.select(t, closest_t);
-            sphere = closer.select(index_lanes, sphere);
+            closest_sphere = closer.select(index_lanes, closest_sphere);
         }
     }
     Hit8 {
-        sphere,
+        sphere: closest_sphere,
         t: closest_t,
     }
 }
@@ -81,8 +77,8 @@ pub fn closest_intersection8(ray: &Ray8, spheres: &Spheres8) -> Hit8 {
 pub fn occluded8(ray: &Ray8, spheres: &Spheres8) -> Mask8 {
     let a = direction_scale8(ray.direction);
     let mut blocked = none();
-    for index in 0..spheres.len() {
-        let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, a, spheres, index) else {
+    for (index, sphere) in spheres.constants.iter().enumerate() {
+        let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, a, sphere, index) else {
             continue;
         };
         for t in [t1, t2] {

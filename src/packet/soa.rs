@@ -1,27 +1,35 @@
-//! The scene's spheres in structure-of-arrays form, with the per-sphere constants the packet
-//! loops need precomputed once per frame.
+//! The scene's spheres as the packet loops read them, with the per-sphere constants they need
+//! precomputed once per frame.
+//!
+//! A packet tests its 8 rays against one sphere at a time, broadcasting that sphere's
+//! constants into all lanes, so those are one record per sphere ([`SphereConstants`]), read in
+//! order. Shading needs, per lane, the sphere that lane hit: those attributes are 8-float
+//! records that a packet gathers with 8 loads and one transpose into structure-of-arrays lanes
+//! ([`Surface8`]).
 
 use glam::{DVec3, Vec3};
 
 use super::lanes::{F32x8, F64x8, Vec3x8, LANES};
 use crate::scene::{Scene, Sphere};
 
-/// One column per sphere attribute. A packet tests its 8 rays against one sphere at a time, so
-/// the intersection loop reads one entry of each column and broadcasts it; shading gathers the
-/// attributes of the sphere each lane hit.
 #[derive(Debug, Clone)]
 pub struct Spheres8 {
-    pub center: Vec<Vec3>,
-    /// `r^2`, rounded to f32 as the scalar code computes it.
-    pub radius_squared: Vec<f32>,
-    /// The centre and `r^2` in f64, for the offset `|O - C|^2 - r^2`.
-    pub center_f64: Vec<DVec3>,
-    pub radius_squared_f64: Vec<f64>,
-    /// The offset of the camera position: the same for every primary ray of the frame.
-    pub camera_offset: Vec<f32>,
-    /// What shading needs of the sphere a lane hit, one record of 8 floats per sphere, so
-    /// gathering it for a packet is 8 loads and a transpose ([`Surface8::gather`]).
+    pub constants: Vec<SphereConstants>,
+    /// One shading record per sphere, in scene order ([`Surface8::gather`]).
     pub surface: Vec<[f32; LANES]>,
+}
+
+/// What the intersection broadcasts of one sphere.
+#[derive(Debug, Clone, Copy)]
+pub struct SphereConstants {
+    pub center: Vec3,
+    /// `r^2`, rounded to f32 as the scalar code computes it.
+    pub radius_squared: f32,
+    /// The centre and `r^2` in f64, for the offset `|O - C|^2 - r^2`.
+    pub center_f64: DVec3,
+    pub radius_squared_f64: f64,
+    /// The offset of the camera position: the same for every primary ray of the frame.
+    pub camera_offset: f32,
 }
 
 /// The shading attributes of the spheres a packet's lanes hit.
@@ -62,37 +70,35 @@ fn surface_record(sphere: &Sphere) -> [f32; LANES] {
 
 impl Spheres8 {
     pub fn new(scene: &Scene) -> Spheres8 {
-        let spheres = &scene.spheres;
-        let column = |f: fn(&Sphere) -> f32| spheres.iter().map(f).collect::<Vec<f32>>();
-        let center_f64: Vec<DVec3> = spheres.iter().map(|s| s.center.as_dvec3()).collect();
-        let radius_squared_f64: Vec<f64> = spheres
-            .iter()
-            .map(|s| f64::from(s.radius) * f64::from(s.radius))
-            .collect();
         let camera = Vec3x8::splat(scene.camera.position);
-        let camera_offset = center_f64
+        let constants = scene
+            .spheres
             .iter()
-            .zip(&radius_squared_f64)
-            .map(|(&center, &radius_squared)| {
-                offset_c8(camera, center, radius_squared).to_array()[0]
+            .map(|sphere| {
+                let center_f64 = sphere.center.as_dvec3();
+                let radius_squared_f64 = f64::from(sphere.radius) * f64::from(sphere.radius);
+                SphereConstants {
+                    center: sphere.center,
+                    radius_squared: sphere.radius * sphere.radius,
+                    center_f64,
+                    radius_squared_f64,
+                    camera_offset: offset_c8(camera, center_f64, radius_squared_f64).to_array()
+                        [0],
+                }
             })
             .collect();
         Spheres8 {
-            center: spheres.iter().map(|s| s.center).collect(),
-            radius_squared: column(|s| s.radius * s.radius),
-            center_f64,
-            radius_squared_f64,
-            camera_offset,
-            surface: spheres.iter().map(surface_record).collect(),
+            constants,
+            surface: scene.spheres.iter().map(surface_record).collect(),
         }
     }
 
     pub fn len(&self) -> usize {
-        self.center.len()
+        self.constants.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.center.is_empty()
+        self.constants.is_empty()
     }
 }
 
