@@ -28,9 +28,13 @@ fn bench_backends(
     let rays = render(scene, Backend::Scalar).1.rays.total();
     group.throughput(Throughput::Elements(rays));
     for backend in Backend::ALL {
-        group.bench_with_input(BenchmarkId::new(backend.name(), label), scene, |b, scene| {
-            with_threads(1, || b.iter(|| render(scene, backend))).expect("a thread pool")
-        });
+        group.bench_with_input(
+            BenchmarkId::new(backend.name(), label),
+            scene,
+            |b, scene| {
+                with_threads(1, || b.iter(|| render(scene, backend))).expect("a thread pool")
+            },
+        );
     }
 }
 

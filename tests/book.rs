@@ -42,7 +42,9 @@ fn reference(name: &str) -> Option<RgbImage> {
 }
 
 fn book_scene(file: &str) -> Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/book").join(file);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes/book")
+        .join(file);
     load_scene(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -50,7 +52,10 @@ fn book_scene(file: &str) -> Scene {
 /// with the reference.
 fn compare(scene: &Scene, reference: &RgbImage) -> Diff {
     let [scalar, packet] = Backend::ALL.map(|backend| render(scene, backend).0.to_rgb8());
-    assert!(scalar == packet, "the packet image differs from the scalar one");
+    assert!(
+        scalar == packet,
+        "the packet image differs from the scalar one"
+    );
     film::diff(&scalar, reference).expect("the reference is 600x600 like the scene")
 }
 
@@ -116,12 +121,17 @@ fn reflections_match_the_book_at_every_depth() {
 /// share of pixels darkened relative to the epsilon-0.001 render is close to the book's.
 #[test]
 fn epsilon_zero_shows_shadow_acne_like_the_book() {
-    let (Some(book_acne), Some(book_clean)) = (reference("raytracer-04-eps0"), reference("raytracer-04"))
+    let (Some(book_acne), Some(book_clean)) =
+        (reference("raytracer-04-eps0"), reference("raytracer-04"))
     else {
         return;
     };
-    let acne = render(&book_scene("raytracer-04-eps0.toml"), Backend::Packet).0.to_rgb8();
-    let clean = render(&book_scene("raytracer-04.toml"), Backend::Packet).0.to_rgb8();
+    let acne = render(&book_scene("raytracer-04-eps0.toml"), Backend::Packet)
+        .0
+        .to_rgb8();
+    let clean = render(&book_scene("raytracer-04.toml"), Backend::Packet)
+        .0
+        .to_rgb8();
     let darkened = |noisy: &RgbImage, clean: &RgbImage| {
         let count = noisy
             .pixels()
