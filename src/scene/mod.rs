@@ -7,6 +7,7 @@
 pub mod book;
 mod camera;
 pub mod load;
+pub mod random;
 
 pub use camera::{Camera, Viewport};
 pub use load::{load_scene, parse_scene};
