@@ -12,6 +12,8 @@
 //!   and counts rays by kind.
 //! * [`film`] turns the f32 framebuffer into 8-bit pixels (the browser canvas's clamp and
 //!   round-half-to-even) and writes PNG or PPM atomically.
+//! * [`bench`] measures the packet backend against the scalar one: full frames at several
+//!   thread counts, trace-only replays per ray kind, sweeps with an SVG plot.
 //!
 //! Both backends compute in f32 with the same formulas in the same order, so the packet image is
 //! identical to the scalar one, byte for byte. The book computes in f64; to match its renders in
@@ -19,6 +21,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod bench;
 pub mod error;
 pub mod film;
 pub mod packet;

@@ -1,0 +1,336 @@
+//! A sweep as an SVG line chart: Mrays/s of each backend on the left, the packet speedup on the
+//! right, against the swept value (a log axis for sphere counts and pixel counts).
+//!
+//! Hand-written SVG: a few dozen elements, readable in any browser or on GitHub, no plotting
+//! dependency, and the same bytes for the same figures.
+
+use std::fmt::Write;
+
+use super::sweep::Parameter;
+use super::{Report, SweepReport};
+
+const WIDTH: f64 = 980.0;
+const HEIGHT: f64 = 440.0;
+const PANEL_WIDTH: f64 = 400.0;
+const PANEL_HEIGHT: f64 = 290.0;
+const TOP: f64 = 80.0;
+const LEFTS: [f64; 2] = [75.0, 565.0];
+
+/// Line colours: scalar, packet, speedup (colour-blind safe, from the Okabe-Ito palette).
+const SCALAR: &str = "#0072B2";
+const PACKET: &str = "#D55E00";
+const SPEEDUP: &str = "#009E73";
+
+/// One line of a panel.
+struct Series {
+    name: String,
+    color: &'static str,
+    /// Dashes tell thread counts apart; colour tells backends apart.
+    dash: &'static str,
+    points: Vec<(f64, f64)>,
+}
+
+/// The SVG of `sweep`, titled with the machine and base scene of `report`.
+pub fn sweep_svg(report: &Report, sweep: &SweepReport) -> String {
+    let parameter = Parameter::ALL
+        .into_iter()
+        .find(|p| p.name() == sweep.parameter)
+        .unwrap_or(Parameter::Depth);
+    let log_x = parameter.log_scale() && sweep.points.iter().all(|p| p.x > 0.0);
+    let dashes = ["", "8 4", "2 3", "12 3 2 3"];
+    let mut rates = Vec::new();
+    let mut speedups = Vec::new();
+    for (index, &threads) in report.config.threads.iter().enumerate() {
+        let dash = dashes[index % dashes.len()];
+        let threads_name = format!("{threads} thread{}", if threads == 1 { "" } else { "s" });
+        let series = |backend: &str| -> Vec<(f64, f64, Option<f64>)> {
+            sweep
+                .points
+                .iter()
+                .flat_map(|point| {
+                    point
+                        .frames
+                        .iter()
+                        .filter(|row| row.backend == backend && row.threads == threads)
+                        .map(|row| (point.x, row.seconds.mrays_per_s, row.speedup))
+                })
+                .collect()
+        };
+        for (backend, color) in [("scalar", SCALAR), ("packet", PACKET)] {
+            rates.push(Series {
+                name: format!("{backend}, {threads_name}"),
+                color,
+                dash,
+                points: series(backend).iter().map(|&(x, y, _)| (x, y)).collect(),
+            });
+        }
+        speedups.push(Series {
+            name: format!("packet / scalar, {threads_name}"),
+            color: SPEEDUP,
+            dash,
+            points: series("packet")
+                .iter()
+                .filter_map(|&(x, _, speedup)| Some((x, speedup?)))
+                .collect(),
+        });
+    }
+    let ticks: Vec<(f64, String)> = sweep
+        .points
+        .iter()
+        .map(|point| (point.x, point.label.clone()))
+        .collect();
+    let x_axis = Axis::new(ticks.iter().map(|t| t.0), log_x);
+
+    let mut svg = String::new();
+    let _ = writeln!(
+        svg,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{WIDTH}" height="{HEIGHT}" viewBox="0 0 {WIDTH} {HEIGHT}" font-family="sans-serif" font-size="12">"#
+    );
+    let _ = writeln!(svg, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let machine = &report.machine;
+    let scene = &report.scene;
+    let _ = writeln!(
+        svg,
+        r#"<text x="{}" y="26" font-size="16" text-anchor="middle">raypack bench: scalar vs packet over {}</text>"#,
+        WIDTH / 2.0,
+        escape(parameter.axis_title())
+    );
+    let _ = writeln!(
+        svg,
+        r##"<text x="{}" y="46" text-anchor="middle" fill="#555">{}, {} cores, {}, {} build; {}x{}, depth {}; median of {} runs</text>"##,
+        WIDTH / 2.0,
+        escape(&machine.cpu_model),
+        machine.cores,
+        escape(machine.instruction_set),
+        machine.profile,
+        scene.width,
+        scene.height,
+        scene.recursion_depth,
+        report.config.runs
+    );
+    let panels = [
+        ("Mrays/s (higher is faster)", rates, None),
+        ("speedup, packet over scalar", speedups, Some(1.0)),
+    ];
+    for ((title, series, reference), left) in panels.into_iter().zip(LEFTS) {
+        panel(
+            &mut svg,
+            left,
+            title,
+            parameter.axis_title(),
+            &series,
+            &x_axis,
+            &ticks,
+            reference,
+        );
+    }
+    svg.push_str("</svg>\n");
+    svg
+}
+
+/// Maps data to a `[0, 1]` position along an axis.
+struct Axis {
+    low: f64,
+    high: f64,
+    log: bool,
+}
+
+impl Axis {
+    /// An axis over `values` with a little room at both ends.
+    fn new(values: impl Iterator<Item = f64>, log: bool) -> Axis {
+        let (low, high) = values
+            .map(|v| if log { v.log10() } else { v })
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            });
+        let (low, high) = if low.is_finite() {
+            (low, high)
+        } else {
+            (0.0, 1.0)
+        };
+        let pad = if high > low { (high - low) * 0.06 } else { 0.5 };
+        Axis {
+            low: low - pad,
+            high: high + pad,
+            log,
+        }
+    }
+
+    fn position(&self, value: f64) -> f64 {
+        let value = if self.log { value.log10() } else { value };
+        (value - self.low) / (self.high - self.low)
+    }
+}
+
+/// Ticks from 0 to at least `max` at a round step (1, 2 or 5 times a power of ten).
+fn nice_ticks(max: f64) -> Vec<f64> {
+    let max = if max > 0.0 && max.is_finite() {
+        max
+    } else {
+        1.0
+    };
+    let rough = max / 5.0;
+    let power = 10f64.powf(rough.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * power)
+        .find(|&step| step >= rough)
+        .unwrap_or(10.0 * power);
+    let count = (max / step).ceil() as usize;
+    (0..=count).map(|i| i as f64 * step).collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn panel(
+    svg: &mut String,
+    left: f64,
+    title: &str,
+    x_title: &str,
+    series: &[Series],
+    x_axis: &Axis,
+    x_ticks: &[(f64, String)],
+    reference: Option<f64>,
+) {
+    let bottom = TOP + PANEL_HEIGHT;
+    let y_max = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .chain(reference)
+        .fold(0.0, f64::max);
+    let y_ticks = nice_ticks(y_max * 1.05);
+    let y_top = y_ticks.last().copied().unwrap_or(1.0);
+    let px = |x: f64| left + x_axis.position(x) * PANEL_WIDTH;
+    let py = |y: f64| bottom - y / y_top * PANEL_HEIGHT;
+
+    let _ = writeln!(
+        svg,
+        r#"<text x="{}" y="{}" font-size="14" text-anchor="middle">{}</text>"#,
+        left + PANEL_WIDTH / 2.0,
+        TOP - 12.0,
+        escape(title)
+    );
+    for &tick in &y_ticks {
+        let y = py(tick);
+        let _ = writeln!(
+            svg,
+            r##"<line x1="{left}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#e4e4e4"/><text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"##,
+            left + PANEL_WIDTH,
+            left - 6.0,
+            y + 4.0,
+            format_tick(tick)
+        );
+    }
+    for (x, label) in x_ticks {
+        let x = px(*x);
+        let _ = writeln!(
+            svg,
+            r##"<line x1="{x:.1}" y1="{bottom}" x2="{x:.1}" y2="{:.1}" stroke="#333"/><text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"##,
+            bottom + 5.0,
+            bottom + 19.0,
+            escape(label)
+        );
+    }
+    let _ = writeln!(
+        svg,
+        r##"<path d="M{left},{TOP} V{bottom} H{:.1}" fill="none" stroke="#333"/>"##,
+        left + PANEL_WIDTH
+    );
+    let _ = writeln!(
+        svg,
+        r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}{}</text>"#,
+        left + PANEL_WIDTH / 2.0,
+        bottom + 38.0,
+        escape(x_title),
+        if x_axis.log { " (log scale)" } else { "" }
+    );
+    if let Some(reference) = reference {
+        let y = py(reference);
+        let _ = writeln!(
+            svg,
+            r##"<line x1="{left}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#999" stroke-dasharray="3 3"/>"##,
+            left + PANEL_WIDTH
+        );
+    }
+    for (index, line) in series.iter().enumerate() {
+        let mut sorted = line.points.clone();
+        sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let path: Vec<String> = sorted
+            .iter()
+            .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y)))
+            .collect();
+        let _ = writeln!(
+            svg,
+            r#"<polyline points="{}" fill="none" stroke="{}" stroke-width="2" stroke-dasharray="{}"/>"#,
+            path.join(" "),
+            line.color,
+            line.dash
+        );
+        for &(x, y) in &sorted {
+            let _ = writeln!(
+                svg,
+                r#"<circle cx="{:.1}" cy="{:.1}" r="3" fill="{}"/>"#,
+                px(x),
+                py(y),
+                line.color
+            );
+        }
+        // Legend, top left inside the panel.
+        let y = TOP + 14.0 + index as f64 * 17.0;
+        let _ = writeln!(
+            svg,
+            r#"<line x1="{:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="{}" stroke-width="2" stroke-dasharray="{}"/><text x="{:.1}" y="{:.1}">{}</text>"#,
+            left + 10.0,
+            left + 34.0,
+            line.color,
+            line.dash,
+            left + 40.0,
+            y + 4.0,
+            escape(&line.name)
+        );
+    }
+}
+
+fn format_tick(value: f64) -> String {
+    if value.fract() == 0.0 {
+        format!("{value:.0}")
+    } else {
+        let text = format!("{value:.3}");
+        text.trim_end_matches('0').to_string()
+    }
+}
+
+fn escape(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_round_and_cover_the_maximum() {
+        assert_eq!(nice_ticks(9.0), [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]);
+        assert_eq!(
+            nice_ticks(0.9),
+            [0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0]
+        );
+        assert_eq!(nice_ticks(0.0), nice_ticks(1.0));
+        assert_eq!(format_tick(0.6000000000000001), "0.6");
+        assert_eq!(format_tick(250.0), "250");
+    }
+
+    #[test]
+    fn log_axes_space_powers_evenly() {
+        let axis = Axis::new([4.0, 16.0, 64.0].into_iter(), true);
+        let (a, b, c) = (axis.position(4.0), axis.position(16.0), axis.position(64.0));
+        assert!((b - a - (c - b)).abs() < 1e-12 && a > 0.0 && c < 1.0);
+    }
+
+    #[test]
+    fn text_is_escaped() {
+        assert_eq!(escape("a<b & \"c\""), "a&lt;b &amp; &quot;c&quot;");
+    }
+}

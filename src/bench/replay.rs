@@ -1,0 +1,358 @@
+//! Trace-only timings: the rays of one frame, recorded by kind, then replayed through each
+//! backend's intersection kernels without shading.
+//!
+//! A full frame mixes intersection with shading, packet set-up and lanes left idle where a
+//! packet's rays part ways. Replaying the recorded rays through `closest_intersection` /
+//! `occluded` and their 8-wide twins isolates the kernels, so the gap between these figures and
+//! the full-frame ones shows how much of the speedup the rest of the pipeline keeps.
+//!
+//! Rays are recorded in the order the packet backend meets them: 8 neighbouring pixels of a row,
+//! bounce level by bounce level, one light at a time. Replayed packets are full (the rays that
+//! ended are left out), so they measure the kernels at full lane occupancy.
+
+use std::hint::black_box;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use glam::Vec3;
+use serde::Serialize;
+
+use super::progress::Progress;
+use super::{Rays, Summary};
+use crate::packet::intersect::{closest_intersection8, occluded8};
+use crate::packet::lanes::{count, first_lanes, LANES};
+use crate::packet::soa::Spheres8;
+use crate::packet::Ray8;
+use crate::scalar::intersect::{closest_intersection, occluded};
+use crate::scalar::shade::reflect_ray;
+use crate::scalar::trace::secondary_origin;
+use crate::scalar::Ray;
+use crate::scene::{Light, Scene, Sphere, Viewport};
+
+/// The kinds of ray, each with its own kernel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Primary,
+    Shadow,
+    Reflection,
+}
+
+impl Kind {
+    pub const ALL: [Kind; 3] = [Kind::Primary, Kind::Shadow, Kind::Reflection];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Primary => "primary",
+            Kind::Shadow => "shadow",
+            Kind::Reflection => "reflection",
+        }
+    }
+}
+
+/// One frame's rays, by kind.
+#[derive(Debug, Clone, Default)]
+pub struct Recording {
+    pub primary: Vec<Ray>,
+    pub shadow: Vec<Ray>,
+    pub reflection: Vec<Ray>,
+}
+
+impl Recording {
+    pub fn rays(&self, kind: Kind) -> &[Ray] {
+        match kind {
+            Kind::Primary => &self.primary,
+            Kind::Shadow => &self.shadow,
+            Kind::Reflection => &self.reflection,
+        }
+    }
+
+    pub fn counts(&self) -> Rays {
+        Rays::new(
+            self.primary.len() as u64,
+            self.shadow.len() as u64,
+            self.reflection.len() as u64,
+        )
+    }
+}
+
+/// Where a ray hit, with what shading and bouncing need (computed as `scalar::trace_ray` does,
+/// so the recorded rays are the ones the renderer traces, bit for bit).
+struct Surface {
+    point: Vec3,
+    normal: Vec3,
+    view: Vec3,
+    sphere: u32,
+}
+
+fn surface(ray: &Ray, spheres: &[Sphere]) -> Option<Surface> {
+    let hit = closest_intersection(ray, spheres)?;
+    let center = spheres[hit.sphere as usize].center;
+    let point = ray.origin + ray.direction * hit.t;
+    let normal = point - center;
+    Some(Surface {
+        point,
+        normal: normal * (1.0 / normal.length()),
+        view: -ray.direction,
+        sphere: hit.sphere,
+    })
+}
+
+/// Records every ray a render of `scene` traces (SCENES.md: one primary ray per pixel; per hit,
+/// one shadow ray per point or directional light when shadows are on; one reflection ray per
+/// bounce off a reflective sphere while depth remains).
+pub fn record(scene: &Scene) -> Recording {
+    let render = &scene.render;
+    let camera = &scene.camera;
+    let viewport = Viewport::new(camera, render.width, render.height);
+    let mut recording = Recording::default();
+    let mut rays = Vec::with_capacity(LANES);
+    let mut hits = Vec::with_capacity(LANES);
+    for row in 0..render.height {
+        for first in (0..render.width).step_by(LANES) {
+            rays.clear();
+            rays.extend(
+                (first..render.width.min(first + LANES as u32)).map(|column| {
+                    Ray::primary(
+                        camera.position,
+                        viewport.direction(column, row),
+                        camera.projection_plane,
+                    )
+                }),
+            );
+            recording.primary.extend_from_slice(&rays);
+            for remaining in (0..=render.recursion_depth).rev() {
+                hits.clear();
+                hits.extend(rays.iter().filter_map(|ray| surface(ray, &scene.spheres)));
+                if render.shadows {
+                    for light in &scene.lights {
+                        recording
+                            .shadow
+                            .extend(hits.iter().filter_map(|hit| shadow_ray(scene, hit, light)));
+                    }
+                }
+                rays.clear();
+                if remaining > 0 {
+                    rays.extend(
+                        hits.iter()
+                            .filter(|hit| scene.spheres[hit.sphere as usize].reflective > 0.0)
+                            .map(|hit| Ray {
+                                origin: hit.point,
+                                direction: reflect_ray(hit.view, hit.normal),
+                                t_min: render.epsilon,
+                                t_max: f32::INFINITY,
+                                origin_sphere: secondary_origin(scene, hit.sphere),
+                            }),
+                    );
+                }
+                recording.reflection.extend_from_slice(&rays);
+                if rays.is_empty() {
+                    break;
+                }
+            }
+        }
+    }
+    recording
+}
+
+/// The shadow ray from `hit` towards `light`; none for ambient light, which casts no shadow.
+fn shadow_ray(scene: &Scene, hit: &Surface, light: &Light) -> Option<Ray> {
+    let (direction, t_max) = match *light {
+        Light::Ambient { .. } => return None,
+        Light::Point { position, .. } => (position - hit.point, 1.0),
+        Light::Directional { direction, .. } => (direction, f32::INFINITY),
+    };
+    Some(Ray {
+        origin: hit.point,
+        direction,
+        t_min: scene.render.epsilon,
+        t_max,
+        origin_sphere: secondary_origin(scene, hit.sphere),
+    })
+}
+
+/// Consecutive rays in packets of 8, the last one masked to the rays it holds.
+pub fn packets(kind: Kind, rays: &[Ray]) -> Vec<Ray8> {
+    rays.chunks(LANES)
+        .map(|chunk| {
+            // Idle lanes repeat the first ray, so they compute harmless numbers.
+            let mut lanes = [chunk[0]; LANES];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            Ray8 {
+                active: first_lanes(chunk.len()),
+                // Primary rays share the camera's origin; the packet backend uses its per-frame
+                // sphere offsets for them, and so must the replay.
+                from_camera: kind == Kind::Primary,
+                ..Ray8::from(lanes)
+            }
+        })
+        .collect()
+}
+
+/// The rays of one kind that hit (or, for shadow rays, are blocked), and the time it took.
+fn scalar_pass(kind: Kind, rays: &[Ray], spheres: &[Sphere]) -> (f64, u64) {
+    let start = Instant::now();
+    let hits = match kind {
+        Kind::Shadow => rays
+            .iter()
+            .filter(|ray| occluded(black_box(ray), spheres))
+            .count(),
+        Kind::Primary | Kind::Reflection => rays
+            .iter()
+            .filter(|ray| closest_intersection(black_box(ray), spheres).is_some())
+            .count(),
+    };
+    (start.elapsed().as_secs_f64(), black_box(hits as u64))
+}
+
+fn packet_pass(kind: Kind, packets: &[Ray8], spheres: &Spheres8) -> (f64, u64) {
+    let start = Instant::now();
+    let hits: u64 = match kind {
+        Kind::Shadow => packets
+            .iter()
+            .map(|ray| count(occluded8(black_box(ray), spheres) & ray.active))
+            .sum(),
+        Kind::Primary | Kind::Reflection => packets
+            .iter()
+            .map(|ray| count(closest_intersection8(black_box(ray), spheres).mask() & ray.active))
+            .sum(),
+    };
+    (start.elapsed().as_secs_f64(), black_box(hits))
+}
+
+/// The replay figures of one ray kind.
+#[derive(Debug, Clone, Serialize)]
+pub struct KindTiming {
+    pub kind: &'static str,
+    pub rays: u64,
+    /// Rays that hit a sphere (shadow rays: that are blocked), as the scalar backend found.
+    pub hits: u64,
+    /// Whether the packet backend found the same number; anything else is a bug.
+    pub hits_agree: bool,
+    pub scalar: Summary,
+    pub packet: Summary,
+    /// Packet Mrays/s over scalar Mrays/s (median times).
+    pub speedup: f64,
+}
+
+/// The trace-only figures of one frame, on one thread.
+#[derive(Debug, Clone, Serialize)]
+pub struct Replay {
+    pub rays: Rays,
+    pub kinds: Vec<KindTiming>,
+}
+
+/// Replays `recording` through both backends on the calling thread: `warmup` untimed then
+/// `runs` timed passes per kind, alternating scalar and packet. Kinds without rays are left out;
+/// returns what finished if `stop` is raised.
+pub fn replay(
+    scene: &Scene,
+    recording: &Recording,
+    warmup: usize,
+    runs: usize,
+    stop: &AtomicBool,
+    progress: &mut Progress,
+) -> Replay {
+    let spheres = Spheres8::new(scene);
+    let mut kinds = Vec::new();
+    'kinds: for kind in Kind::ALL {
+        let rays = recording.rays(kind);
+        if rays.is_empty() {
+            continue;
+        }
+        let packed = packets(kind, rays);
+        let mut seconds = [Vec::new(), Vec::new()];
+        let mut hits = [0, 0];
+        for round in 0..warmup + runs {
+            let timed = round >= warmup;
+            for (side, (pass_seconds, pass_hits)) in seconds.iter_mut().zip(&mut hits).enumerate() {
+                if stop.load(Ordering::Relaxed) {
+                    break 'kinds;
+                }
+                let (elapsed, found) = if side == 0 {
+                    scalar_pass(kind, rays, &scene.spheres)
+                } else {
+                    packet_pass(kind, &packed, &spheres)
+                };
+                *pass_hits = found;
+                let backend = ["scalar", "packet"][side];
+                progress.step(
+                    &format!("replay {} rays, {backend}", kind.name()),
+                    elapsed,
+                    timed,
+                );
+                if timed {
+                    pass_seconds.push(elapsed);
+                }
+            }
+        }
+        let rays = rays.len() as u64;
+        if let (Some(scalar), Some(packet)) = (
+            Summary::of(&seconds[0], rays),
+            Summary::of(&seconds[1], rays),
+        ) {
+            kinds.push(KindTiming {
+                kind: kind.name(),
+                rays,
+                hits: hits[0],
+                hits_agree: hits[0] == hits[1],
+                speedup: scalar.median_seconds / packet.median_seconds.max(1e-12),
+                scalar,
+                packet,
+            });
+        }
+    }
+    Replay {
+        rays: recording.counts(),
+        kinds,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::{self, Backend};
+    use crate::scene::{book, random::random_scene, RenderOverrides};
+
+    #[test]
+    fn the_recording_has_the_rays_the_renderer_counts() {
+        let small = RenderOverrides {
+            width: Some(37),
+            height: Some(11),
+            recursion_depth: None,
+        };
+        for scene in [
+            book::reflections().with_overrides(&small),
+            random_scene(9, 40, 29, 13, 4),
+        ] {
+            let (_, stats) = render::render(&scene, Backend::Scalar);
+            let recorded = record(&scene).counts();
+            assert_eq!(
+                (recorded.primary, recorded.shadow, recorded.reflection),
+                (stats.rays.primary, stats.rays.shadow, stats.rays.reflection)
+            );
+        }
+    }
+
+    #[test]
+    fn both_backends_find_the_same_hits() {
+        let scene = random_scene(4, 30, 21, 9, 2);
+        let recording = record(&scene);
+        let spheres = Spheres8::new(&scene);
+        for kind in Kind::ALL {
+            let rays = recording.rays(kind);
+            assert!(!rays.is_empty(), "{kind:?}");
+            let (_, scalar) = scalar_pass(kind, rays, &scene.spheres);
+            let (_, packet) = packet_pass(kind, &packets(kind, rays), &spheres);
+            assert_eq!(scalar, packet, "{kind:?}");
+        }
+    }
+
+    #[test]
+    fn the_last_packet_is_masked_to_its_rays() {
+        let rays = record(&random_scene(1, 4, 11, 1, 0)).primary;
+        let packed = packets(Kind::Primary, &rays);
+        assert_eq!(packed.len(), 2);
+        assert_eq!(count(packed[1].active), 3);
+        assert_eq!(packed[1].lane(2), rays[10]);
+    }
+}
