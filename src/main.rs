@@ -1,17 +1,20 @@
 //! The `raypack` command line: parse, run, map the outcome to an exit code.
 
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 
+use raypack::bench::{self, progress::Progress, sweep};
 use raypack::film;
 use raypack::render::{self, Backend, RenderStats};
 use raypack::scene::{self, RenderOverrides, Scene};
 
 const EXIT_CODES: &str = "Exit codes: 0 success, 1 failure (I/O, or `diff` over its limits), \
-2 usage error, 3 invalid scene (nothing is traced or written).";
+2 usage error, 3 invalid scene (nothing is traced or written), 130 `bench` interrupted by Ctrl-C.";
 
 #[derive(Parser)]
 #[command(
@@ -40,6 +43,10 @@ enum Command {
     /// Compare two images pixel by pixel.
     #[command(after_help = EXIT_CODES)]
     Diff(DiffArgs),
+    /// Time the packet backend against the scalar one: full frames, trace-only replays per ray
+    /// kind, or sweeps over sphere count, image size or depth.
+    #[command(after_help = EXIT_CODES)]
+    Bench(BenchArgs),
 }
 
 #[derive(clap::Args)]
@@ -67,6 +74,56 @@ struct RenderArgs {
     /// Print the figures of each image on stdout in this format.
     #[arg(long, value_enum)]
     stats: Option<StatsFormat>,
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// Scene file (TOML); default: the built-in copy of scenes/book/raytracer-05.toml.
+    scene: Option<PathBuf>,
+    /// Image width in pixels, replacing the scene's.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(scene::MAX_SIDE)))]
+    width: Option<u32>,
+    /// Image height in pixels, replacing the scene's.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(scene::MAX_SIDE)))]
+    height: Option<u32>,
+    /// Reflection depth, replacing the scene's recursion_depth.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=i64::from(scene::MAX_RECURSION_DEPTH)))]
+    depth: Option<u32>,
+    /// Thread counts to measure, comma-separated (e.g. 1,2,4); default: 1 and one per core.
+    #[arg(long, value_name = "LIST")]
+    threads: Option<String>,
+    /// Timed runs per backend and thread count.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=1_000_000_000))]
+    runs: u64,
+    /// Untimed runs per backend and thread count before the timed ones.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(0..=1_000_000_000))]
+    warmup: u64,
+    /// Refuse to start when the benchmark is estimated to take longer than this.
+    #[arg(long, default_value_t = 300.0, value_name = "SECONDS", value_parser = positive_seconds)]
+    max_seconds: f64,
+    /// Sweep a parameter instead of timing one scene: spheres=4,16,64 (seeded random scenes),
+    /// size=640x360,1920x1080 (or bare widths, keeping the aspect), depth=0..5. Repeatable.
+    #[arg(long, value_name = "SPEC")]
+    sweep: Vec<String>,
+    /// Seed of the random scenes of a sphere sweep.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Skip the trace-only replay (it keeps one frame's rays in memory).
+    #[arg(long)]
+    no_replay: bool,
+    /// Write every figure as JSON to FILE.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Write each sweep's plot as SVG to FILE (several sweeps: FILE-spheres.svg, ...).
+    #[arg(long, value_name = "FILE")]
+    plot: Option<PathBuf>,
+}
+
+fn positive_seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(seconds) if seconds > 0.0 && seconds.is_finite() => Ok(seconds),
+        _ => Err(format!("{text:?} is not a positive number of seconds")),
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -143,6 +200,7 @@ fn main() -> ExitCode {
         Command::Render(args) => render_command(args),
         Command::Check { scenes } => check_command(&scenes),
         Command::Diff(args) => diff_command(args),
+        Command::Bench(args) => bench_command(args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
@@ -362,4 +420,112 @@ fn diff_command(args: DiffArgs) -> Result<(), Failure> {
             .context("images differ")
             .into())
     }
+}
+
+/// Raised by Ctrl-C; the benchmark checks it between runs.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+fn bench_command(args: BenchArgs) -> Result<(), Failure> {
+    let (scene, name) = load(args.scene.as_deref())?;
+    let overrides = RenderOverrides {
+        width: args.width,
+        height: args.height,
+        recursion_depth: args.depth,
+    };
+    overrides.validate(&scene).map_err(usage)?;
+    let scene = scene.with_overrides(&overrides);
+    let threads = match &args.threads {
+        Some(list) => bench::parse_threads(list).map_err(usage)?,
+        None => bench::default_threads(bench::Machine::detect().cores),
+    };
+    let sweeps = args
+        .sweep
+        .iter()
+        .map(|spec| sweep::parse(spec))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(usage)?;
+    let plots = plot_paths(args.plot.as_deref(), &sweeps)?;
+    for path in args.json.iter().chain(&plots) {
+        check_output_folder(path)?;
+    }
+    let config = bench::Config {
+        threads,
+        runs: usize::try_from(args.runs).map_err(|e| usage(format!("--runs: {e}")))?,
+        warmup: usize::try_from(args.warmup).map_err(|e| usage(format!("--warmup: {e}")))?,
+        max_seconds: args.max_seconds,
+        seed: args.seed,
+        replay: !args.no_replay,
+    };
+    let plan = bench::Plan::new(&name, scene, config, &sweeps).map_err(usage)?;
+    let estimate = plan.estimate()?;
+    plan.check_budget(estimate).map_err(usage)?;
+
+    ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::Relaxed) {
+            // A second Ctrl-C: the user does not want to wait for the current run.
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\nraypack bench: interrupted; finishing the current run (Ctrl-C again to quit now)"
+        );
+    })
+    .map_err(|e| anyhow::anyhow!("cannot install the Ctrl-C handler: {e}"))?;
+    eprintln!(
+        "raypack bench: about {:.0} s estimated; Ctrl-C stops and prints what finished",
+        estimate.ceil()
+    );
+    let mut progress = Progress::new(plan.steps(), std::io::stderr().is_terminal());
+    let report = plan.run(estimate, &STOP, &mut progress)?;
+
+    print!("{}", bench::report::render(&report));
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report)
+            .map_err(|e| anyhow::anyhow!("cannot encode the report: {e}"))?;
+        std::fs::write(path, text + "\n").map_err(|e| raypack::Error::io(path, e))?;
+        eprintln!("raypack bench: wrote {}", path.display());
+    }
+    for (sweep, path) in report.sweeps.iter().zip(&plots) {
+        let svg = bench::plot::sweep_svg(&report, sweep);
+        std::fs::write(path, svg).map_err(|e| raypack::Error::io(path, e))?;
+        eprintln!("raypack bench: wrote {}", path.display());
+    }
+    if report.interrupted {
+        return Err(Failure {
+            code: 130,
+            error: anyhow::anyhow!(
+                "interrupted; the figures above are those of the runs that finished"
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Where each sweep's plot goes: FILE itself for one sweep, FILE-<parameter>.svg for several.
+fn plot_paths(plot: Option<&Path>, sweeps: &[sweep::Sweep]) -> Result<Vec<PathBuf>, Failure> {
+    let Some(plot) = plot else {
+        return Ok(Vec::new());
+    };
+    if sweeps.is_empty() {
+        return Err(usage(
+            "--plot draws a sweep; add --sweep (e.g. --sweep spheres=4,16,64)".into(),
+        ));
+    }
+    if plot.extension().and_then(|e| e.to_str()) != Some("svg") {
+        return Err(usage(format!(
+            "--plot {}: plots are written as SVG; name the file *.svg",
+            plot.display()
+        )));
+    }
+    if let [_] = sweeps {
+        return Ok(vec![plot.to_path_buf()]);
+    }
+    let stem = plot.with_extension("");
+    Ok(sweeps
+        .iter()
+        .map(|sweep| {
+            let mut name = stem.clone().into_os_string();
+            name.push(format!("-{}.svg", sweep.parameter.name()));
+            PathBuf::from(name)
+        })
+        .collect())
 }
