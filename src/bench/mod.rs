@@ -201,7 +201,7 @@ impl Summary {
         sorted.sort_by(f64::total_cmp);
         let (&min, &max) = (sorted.first()?, sorted.last()?);
         let middle = sorted.len() / 2;
-        let median = if sorted.len() % 2 == 0 {
+        let median = if sorted.len().is_multiple_of(2) {
             (sorted[middle - 1] + sorted[middle]) / 2.0
         } else {
             sorted[middle]
@@ -462,9 +462,15 @@ fn probe(scene: &Scene) -> crate::Result<f64> {
         height: Some(height),
         recursion_depth: None,
     });
+    // The faster of two renders: the first pays for cold caches and page faults, which a
+    // small render magnifies, and the benchmark's own warm-up runs do not see.
     let seconds = render::with_threads(1, || {
         Backend::ALL
-            .map(|backend| render::render(&small, backend).1.elapsed.as_secs_f64())
+            .map(|backend| {
+                (0..2)
+                    .map(|_| render::render(&small, backend).1.elapsed.as_secs_f64())
+                    .fold(f64::INFINITY, f64::min)
+            })
             .iter()
             .sum::<f64>()
     })?;
