@@ -1,30 +1,30 @@
-//! Criterion benchmarks: scalar against packet, in one group per workload, one thread, with
+//! Criterion benchmarks: scalar against packet in one group per workload, on one thread, with
 //! throughput in rays so the report reads as rays per second.
+//!
+//! `frame/*` renders whole frames (the book's demo 05, and seeded random scenes of 4 to 256
+//! spheres); `rays/*` replays one frame's recorded rays of each kind through the intersection
+//! kernels alone (`raypack::bench::replay`).
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::measurement::WallTime;
+use criterion::{
+    criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, Throughput,
+};
+use raypack::bench::replay::{packet_hits, packets, record, scalar_hits, Kind};
+use raypack::packet::soa::Spheres8;
 use raypack::render::{render, with_threads, Backend};
+use raypack::scene::random::random_scene;
 use raypack::scene::{book, RenderOverrides, Scene};
 
-/// Whole frames of the book's reflections demo, at the 1920x1080 and a small size.
-fn frames(c: &mut Criterion) {
-    let mut group = c.benchmark_group("frame/raytracer-05");
-    group.sample_size(10);
-    for (width, height) in [(320, 180), (1920, 1080)] {
-        let scene = book::reflections().with_overrides(&RenderOverrides {
-            width: Some(width),
-            height: Some(height),
-            recursion_depth: None,
-        });
-        bench_backends(&mut group, &scene, &format!("{width}x{height}"));
-    }
-    group.finish();
+fn book_scene(width: u32, height: u32) -> Scene {
+    book::reflections().with_overrides(&RenderOverrides {
+        width: Some(width),
+        height: Some(height),
+        recursion_depth: None,
+    })
 }
 
-fn bench_backends(
-    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
-    scene: &Scene,
-    label: &str,
-) {
+/// Times `scene` with both backends in `group`, labelled `label`.
+fn bench_frame(group: &mut BenchmarkGroup<'_, WallTime>, scene: &Scene, label: &str) {
     let rays = render(scene, Backend::Scalar).1.rays.total();
     group.throughput(Throughput::Elements(rays));
     for backend in Backend::ALL {
@@ -38,5 +38,54 @@ fn bench_backends(
     }
 }
 
-criterion_group!(benches, frames);
+fn frames(c: &mut Criterion) {
+    let mut group = c.benchmark_group("frame/raytracer-05");
+    group.sample_size(10);
+    for (width, height) in [(320, 180), (1920, 1080)] {
+        bench_frame(
+            &mut group,
+            &book_scene(width, height),
+            &format!("{width}x{height}"),
+        );
+    }
+    group.finish();
+
+    let mut group = c.benchmark_group("frame/random-320x180");
+    group.sample_size(10);
+    for spheres in [4, 16, 64, 256] {
+        let scene = random_scene(1, spheres, 320, 180, 3);
+        bench_frame(&mut group, &scene, &format!("{spheres}-spheres"));
+    }
+    group.finish();
+}
+
+/// The intersection kernels alone, per ray kind, on the rays of one 640x360 frame.
+fn rays(c: &mut Criterion) {
+    for (name, scene) in [
+        ("raytracer-05", book_scene(640, 360)),
+        ("random-64", random_scene(1, 64, 640, 360, 3)),
+    ] {
+        let recording = record(&scene);
+        let spheres8 = Spheres8::new(&scene);
+        let mut group = c.benchmark_group(format!("rays/{name}"));
+        group.sample_size(20);
+        for kind in Kind::ALL {
+            let rays = recording.rays(kind);
+            if rays.is_empty() {
+                continue;
+            }
+            let packed = packets(kind, rays);
+            group.throughput(Throughput::Elements(rays.len() as u64));
+            group.bench_function(BenchmarkId::new("scalar", kind.name()), |b| {
+                b.iter(|| scalar_hits(kind, rays, &scene.spheres))
+            });
+            group.bench_function(BenchmarkId::new("packet", kind.name()), |b| {
+                b.iter(|| packet_hits(kind, &packed, &spheres8))
+            });
+        }
+        group.finish();
+    }
+}
+
+criterion_group!(benches, frames, rays);
 criterion_main!(benches);

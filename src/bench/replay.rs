@@ -188,9 +188,8 @@ pub fn packets(kind: Kind, rays: &[Ray]) -> Vec<Ray8> {
         .collect()
 }
 
-/// The rays of one kind that hit (or, for shadow rays, are blocked), and the time it took.
-fn scalar_pass(kind: Kind, rays: &[Ray], spheres: &[Sphere]) -> (f64, u64) {
-    let start = Instant::now();
+/// How many of `rays` hit a sphere (shadow rays: are blocked), through the scalar kernels.
+pub fn scalar_hits(kind: Kind, rays: &[Ray], spheres: &[Sphere]) -> u64 {
     let hits = match kind {
         Kind::Shadow => rays
             .iter()
@@ -201,12 +200,12 @@ fn scalar_pass(kind: Kind, rays: &[Ray], spheres: &[Sphere]) -> (f64, u64) {
             .filter(|ray| closest_intersection(black_box(ray), spheres).is_some())
             .count(),
     };
-    (start.elapsed().as_secs_f64(), black_box(hits as u64))
+    black_box(hits as u64)
 }
 
-fn packet_pass(kind: Kind, packets: &[Ray8], spheres: &Spheres8) -> (f64, u64) {
-    let start = Instant::now();
-    let hits: u64 = match kind {
+/// The same count through the packet kernels, over [`packets`] of the rays.
+pub fn packet_hits(kind: Kind, packets: &[Ray8], spheres: &Spheres8) -> u64 {
+    let hits = match kind {
         Kind::Shadow => packets
             .iter()
             .map(|ray| count(occluded8(black_box(ray), spheres) & ray.active))
@@ -216,7 +215,14 @@ fn packet_pass(kind: Kind, packets: &[Ray8], spheres: &Spheres8) -> (f64, u64) {
             .map(|ray| count(closest_intersection8(black_box(ray), spheres).mask() & ray.active))
             .sum(),
     };
-    (start.elapsed().as_secs_f64(), black_box(hits))
+    black_box(hits)
+}
+
+/// `pass` timed: its seconds and its result.
+fn time(pass: impl FnOnce() -> u64) -> (f64, u64) {
+    let start = Instant::now();
+    let hits = pass();
+    (start.elapsed().as_secs_f64(), hits)
 }
 
 /// The replay figures of one ray kind.
@@ -269,9 +275,9 @@ pub fn replay(
                     break 'kinds;
                 }
                 let (elapsed, found) = if side == 0 {
-                    scalar_pass(kind, rays, &scene.spheres)
+                    time(|| scalar_hits(kind, rays, &scene.spheres))
                 } else {
-                    packet_pass(kind, &packed, &spheres)
+                    time(|| packet_hits(kind, &packed, &spheres))
                 };
                 *pass_hits = found;
                 let backend = ["scalar", "packet"][side];
@@ -341,8 +347,8 @@ mod tests {
         for kind in Kind::ALL {
             let rays = recording.rays(kind);
             assert!(!rays.is_empty(), "{kind:?}");
-            let (_, scalar) = scalar_pass(kind, rays, &scene.spheres);
-            let (_, packet) = packet_pass(kind, &packets(kind, rays), &spheres);
+            let scalar = scalar_hits(kind, rays, &scene.spheres);
+            let packet = packet_hits(kind, &packets(kind, rays), &spheres);
             assert_eq!(scalar, packet, "{kind:?}");
         }
     }
