@@ -15,13 +15,14 @@ use std::marker::PhantomData;
 use std::ops::Range;
 use std::path::Path;
 
-use glam::{Mat3, Vec3};
+use glam::{Mat3, Quat, Vec3};
 use serde::de::value::MapAccessDeserializer;
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
 use serde_path_to_error::Segment;
 use toml::Spanned;
 
+use super::animation::{look_at, Aim, Animation, SphereTracks, Track, MAX_FRAMES};
 use super::{
     check_depth, check_size, Camera, Light, RenderSettings, Scene, Sphere, MAX_RECURSION_DEPTH,
     MAX_SIDE,
@@ -31,9 +32,15 @@ use crate::error::{Error, SceneError};
 /// A light's intensity when the file gives none.
 const DEFAULT_INTENSITY: f32 = 1.0;
 
-/// Reads and validates a scene file. Every problem becomes a [`SceneError`] naming the file
-/// (and line, column and key where they apply).
+/// Reads and validates a scene file; an animated one gives its frame 0. Every problem becomes a
+/// [`SceneError`] naming the file (and line, column and key where they apply).
 pub fn load_scene(path: &Path) -> Result<Scene, Error> {
+    load_animation(path).map(|animation| animation.scene_at(0))
+}
+
+/// Reads and validates a scene file with its `[animation]`, if any (a still scene is an
+/// animation of one frame).
+pub fn load_animation(path: &Path) -> Result<Animation, Error> {
     let file = path.display().to_string();
     let refuse = |location, message| {
         Error::Scene(SceneError {
@@ -58,13 +65,19 @@ pub fn load_scene(path: &Path) -> Result<Scene, Error> {
             format!("is not valid UTF-8 (byte {offset})"),
         )
     })?;
-    Ok(parse_scene(&source, &file)?)
+    Ok(parse_animation(&source, &file)?)
 }
 
-/// Parses and validates scene text; `file` is the name used in error messages.
+/// Parses and validates scene text; `file` is the name used in error messages. An animated
+/// scene gives its frame 0.
 ///
 /// Defaults are those of SCENES.md; a light without `intensity` has intensity 1.
 pub fn parse_scene(source: &str, file: &str) -> Result<Scene, SceneError> {
+    parse_animation(source, file).map(|animation| animation.scene_at(0))
+}
+
+/// Parses and validates scene text with its `[animation]`, if any.
+pub fn parse_animation(source: &str, file: &str) -> Result<Animation, SceneError> {
     let checker = Checker { source, file };
     let document = toml::Deserializer::parse(source).map_err(|error| checker.syntax(&error))?;
     let scene: SceneTable =
@@ -240,6 +253,7 @@ struct SceneTable {
     camera: Option<Table<CameraTable>>,
     spheres: Option<TableArray<SphereTable>>,
     lights: Option<TableArray<LightTable>>,
+    animation: Option<Spanned<Table<AnimationTable>>>,
 }
 
 #[derive(Deserialize, Default)]
@@ -260,11 +274,14 @@ struct CameraTable {
     rotation: Field,
     viewport: Field,
     projection_plane: Field,
+    look_at: Field,
+    up: Field,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SphereTable {
+    name: Field,
     center: Field,
     radius: Field,
     color: Field,
@@ -281,6 +298,68 @@ struct LightTable {
     position: Field,
     direction: Field,
 }
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AnimationTable {
+    frames: Field,
+    camera: Option<TableArray<CameraKeyTable>>,
+    spheres: Option<TableArray<SphereKeyTable>>,
+}
+
+/// A camera keyframe: the `[camera]` keys that can move.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraKeyTable {
+    frame: Field,
+    position: Field,
+    rotation: Field,
+    look_at: Field,
+    up: Field,
+}
+
+/// A sphere keyframe: the sphere's `name`, then the `[[spheres]]` keys that can change.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SphereKeyTable {
+    name: Field,
+    frame: Field,
+    center: Field,
+    radius: Field,
+    color: Field,
+    reflective: Field,
+}
+
+/// The tracks of the camera, and the frame of each `[[animation.camera]]` table in file order.
+struct CameraTracks {
+    position: Track<Vec3>,
+    aim: Aim,
+    key_frames: Vec<u32>,
+}
+
+/// One sphere's keyframes as they are read, before they become tracks.
+#[derive(Clone, Default)]
+struct SphereKeys {
+    center: Vec<(u32, Vec3)>,
+    radius: Vec<(u32, f32)>,
+    color: Vec<(u32, Vec3)>,
+    reflective: Vec<(u32, f32)>,
+}
+
+impl SphereKeys {
+    fn into_tracks(self) -> SphereTracks {
+        SphereTracks {
+            center: Track::new(self.center),
+            radius: Track::new(self.radius),
+            color: Track::new(self.color),
+            reflective: Track::new(self.reflective),
+        }
+    }
+}
+
+/// How far from orthonormal a keyframe `rotation` may be: the book's own matrix writes
+/// 1/sqrt(2) as 0.7071.
+const ROTATION_TOLERANCE: f32 = 1e-3;
 
 const FINITE: &str = "must be a finite number (at most 3.4e38 in magnitude, the f32 range)";
 const POINT: &str = "must be an array of 3 numbers [x, y, z]";
@@ -372,6 +451,11 @@ impl Checker<'_> {
             Value::Table => "a table".to_owned(),
             Value::Integer(_) | Value::Float(_) | Value::Boolean(_) | Value::Array(_) => text,
         }
+    }
+
+    /// A problem with `value` that is not about how it is written (so no "got ...").
+    fn at(&self, value: &Spanned<Value>, key: &str, message: &str) -> SceneError {
+        self.error(Some(value.span()), Some(key.to_owned()), message.to_owned())
     }
 
     /// `key` (`rule`, e.g. "must be > 0") does not hold for `value`.
@@ -483,27 +567,34 @@ impl Checker<'_> {
         self.array(value, key, RGB, channel).map(Vec3::from_array)
     }
 
-    fn scene(&self, scene: SceneTable) -> Result<Scene, SceneError> {
+    fn scene(&self, scene: SceneTable) -> Result<Animation, SceneError> {
         let render = self.render(scene.render.map(|table| table.0).unwrap_or_default())?;
-        let camera = self.camera(scene.camera.map(|table| table.0).unwrap_or_default())?;
-        let spheres = scene.spheres.map_or_else(Vec::new, |array| array.0);
-        let spheres = spheres
+        let camera_table = scene.camera.map(|table| table.0).unwrap_or_default();
+        let camera = self.camera(&camera_table)?;
+        let sphere_tables = scene.spheres.map_or_else(Vec::new, |array| array.0);
+        let names = self.sphere_names(&sphere_tables)?;
+        let spheres = sphere_tables
             .iter()
             .enumerate()
             .map(|(index, table)| self.sphere(table, &format!("spheres[{index}]")))
             .collect::<Result<_, _>>()?;
+        let scene_animation = scene.animation;
         let lights = scene.lights.map_or_else(Vec::new, |array| array.0);
         let lights = lights
             .iter()
             .enumerate()
             .map(|(index, table)| self.light(table, &format!("lights[{index}]")))
             .collect::<Result<_, _>>()?;
-        Ok(Scene {
+        let scene = Scene {
             render,
             camera,
             spheres,
             lights,
-        })
+        };
+        match &scene_animation {
+            None => Ok(Animation::still(scene)),
+            Some(table) => self.animation(scene, &camera_table, &names, table),
+        }
     }
 
     fn render(&self, table: RenderTable) -> Result<RenderSettings, SceneError> {
@@ -545,20 +636,48 @@ impl Checker<'_> {
         Ok(render)
     }
 
-    fn camera(&self, table: CameraTable) -> Result<Camera, SceneError> {
+    /// A 3x3 matrix written row-major.
+    fn rotation(&self, value: &Spanned<Value>, key: &str) -> Result<Mat3, SceneError> {
+        let row = |row: &Spanned<Value>, key: &str| {
+            let shape = "must be a row of 3 numbers [a, b, c]";
+            self.array(row, key, shape, |item, key| self.number(item, key))
+        };
+        let shape = "must be 3 rows of 3 numbers [[a, b, c], [d, e, f], [g, h, i]]";
+        let rows: [[f32; 3]; 3] = self.array(value, key, shape, row)?;
+        // The file is row-major; glam's arrays are columns.
+        Ok(Mat3::from_cols_array_2d(&rows).transpose())
+    }
+
+    /// The camera's `up`, (0, 1, 0) unless given; only meaningful with `look_at`.
+    fn up(&self, value: &Field, key: &str) -> Result<Vec3, SceneError> {
+        value
+            .as_ref()
+            .map_or(Ok(Vec3::Y), |value| self.point(value, key))
+    }
+
+    fn camera(&self, table: &CameraTable) -> Result<Camera, SceneError> {
         let mut camera = Camera::default();
         if let Some(value) = &table.position {
             camera.position = self.point(value, "camera.position")?;
         }
         if let Some(value) = &table.rotation {
-            let row = |row: &Spanned<Value>, key: &str| {
-                let shape = "must be a row of 3 numbers [a, b, c]";
-                self.array(row, key, shape, |item, key| self.number(item, key))
-            };
-            let shape = "must be 3 rows of 3 numbers [[a, b, c], [d, e, f], [g, h, i]]";
-            let rows: [[f32; 3]; 3] = self.array(value, "camera.rotation", shape, row)?;
-            // The file is row-major; glam's arrays are columns.
-            camera.rotation = Mat3::from_cols_array_2d(&rows).transpose();
+            camera.rotation = self.rotation(value, "camera.rotation")?;
+        }
+        match (&table.look_at, &table.rotation, &table.up) {
+            (Some(value), Some(_), _) => {
+                let rule = "cannot be combined with camera.rotation; give one or the other";
+                return Err(self.at(value, "camera.look_at", rule));
+            }
+            (Some(value), None, _) => {
+                let target = self.point(value, "camera.look_at")?;
+                let up = self.up(&table.up, "camera.up")?;
+                camera.rotation = look_at(camera.position, target, up)
+                    .map_err(|rule| self.at(value, "camera.look_at", rule))?;
+            }
+            (None, _, Some(value)) => {
+                return Err(self.at(value, "camera.up", "is only used with camera.look_at"));
+            }
+            (None, _, None) => {}
         }
         if let Some(value) = &table.viewport {
             let size = |item: &Spanned<Value>, key: &str| {
@@ -581,8 +700,7 @@ impl Checker<'_> {
         let center = self.required(&sphere.center, span.clone(), key, "center", "[x, y, z]")?;
         let center = self.point(center, &format!("{key}.center"))?;
         let radius = self.required(&sphere.radius, span.clone(), key, "radius", "a number > 0")?;
-        let radius_key = format!("{key}.radius");
-        let radius = self.number_where(radius, &radius_key, |r| r > 0.0, "must be > 0")?;
+        let radius = self.radius(radius, &format!("{key}.radius"))?;
         let what = "[r, g, b], each from 0 to 255";
         let color = self.required(&sphere.color, span, key, "color", what)?;
         let color = self.color(color, &format!("{key}.color"))?;
@@ -597,11 +715,7 @@ impl Checker<'_> {
         };
         let reflective = match &sphere.reflective {
             None => 0.0,
-            Some(value) => {
-                let key = format!("{key}.reflective");
-                let rule = "must be from 0 to 1";
-                self.number_where(value, &key, |r| (0.0..=1.0).contains(&r), rule)?
-            }
+            Some(value) => self.reflective(value, &format!("{key}.reflective"))?,
         };
         Ok(Sphere {
             center,
@@ -610,6 +724,328 @@ impl Checker<'_> {
             specular,
             reflective,
         })
+    }
+
+    fn radius(&self, value: &Spanned<Value>, key: &str) -> Result<f32, SceneError> {
+        self.number_where(value, key, |r| r > 0.0, "must be > 0")
+    }
+
+    fn reflective(&self, value: &Spanned<Value>, key: &str) -> Result<f32, SceneError> {
+        let rule = "must be from 0 to 1";
+        self.number_where(value, key, |r| (0.0..=1.0).contains(&r), rule)
+    }
+
+    /// The optional sphere `name`s that keyframes refer to: distinct, non-empty strings.
+    fn sphere_names(
+        &self,
+        spheres: &[Spanned<Table<SphereTable>>],
+    ) -> Result<Vec<(String, usize)>, SceneError> {
+        let mut names: Vec<(String, usize)> = Vec::new();
+        for (index, table) in spheres.iter().enumerate() {
+            let Some(value) = &table.get_ref().0.name else {
+                continue;
+            };
+            let key = format!("spheres[{index}].name");
+            let name = match value.get_ref() {
+                Value::String(name) if !name.is_empty() => name,
+                _ => return Err(self.invalid(value, &key, "must be a non-empty string")),
+            };
+            if let Some((_, first)) = names.iter().find(|(known, _)| known == name) {
+                let message = format!(
+                    "{name:?} is already the name of spheres[{first}]; names must be unique"
+                );
+                return Err(self.at(value, &key, &message));
+            }
+            names.push((name.clone(), index));
+        }
+        Ok(names)
+    }
+
+    /// The `frame` of a keyframe table, required and within the animation's `frames`.
+    fn key_frame<'v>(
+        &self,
+        field: &'v Field,
+        table: Range<usize>,
+        key: &str,
+        frames: u32,
+    ) -> Result<(u32, &'v Spanned<Value>), SceneError> {
+        let what = "the frame this keyframe is at, from 0";
+        let value = self.required(field, table, key, "frame", what)?;
+        let last = frames - 1;
+        let rule = format!("must be an integer from 0 to {last} (animation.frames is {frames})");
+        let frame = self.integer(value, &format!("{key}.frame"), &rule)?;
+        if frame > last {
+            return Err(self.invalid(value, &format!("{key}.frame"), &rule));
+        }
+        Ok((frame, value))
+    }
+
+    /// `[animation]`: the frame count, the camera's and the named spheres' keyframes.
+    fn animation(
+        &self,
+        scene: Scene,
+        camera: &CameraTable,
+        names: &[(String, usize)],
+        table: &Spanned<Table<AnimationTable>>,
+    ) -> Result<Animation, SceneError> {
+        let animation = &table.get_ref().0;
+        let what = format!("the number of frames, from 1 to {MAX_FRAMES}");
+        let value = self.required(
+            &animation.frames,
+            table.span(),
+            "animation",
+            "frames",
+            &what,
+        )?;
+        let rule = format!("must be an integer from 1 to {MAX_FRAMES}");
+        let frames = self.integer(value, "animation.frames", &rule)?;
+        if !(1..=MAX_FRAMES).contains(&frames) {
+            return Err(self.invalid(value, "animation.frames", &rule));
+        }
+        let camera_keys = animation
+            .camera
+            .as_ref()
+            .map_or(&[][..], |keys| &keys.0[..]);
+        let camera_tracks = self.camera_keys(camera, camera_keys, frames)?;
+        let sphere_keys = animation
+            .spheres
+            .as_ref()
+            .map_or(&[][..], |keys| &keys.0[..]);
+        let spheres = self.sphere_keys(scene.spheres.len(), names, sphere_keys, frames)?;
+        let looks_at = matches!(camera_tracks.aim, Aim::LookAt { .. });
+        let animation = Animation::new(
+            scene,
+            frames,
+            camera_tracks.position.clone(),
+            camera_tracks.aim.clone(),
+            spheres,
+        );
+        if looks_at {
+            // Interpolation can bring the camera onto its target between two good keyframes.
+            for frame in 0..frames {
+                if let Err(problem) = animation.camera_at(frame) {
+                    // Blame the keyframe that starts the interpolation, or the first one.
+                    let index = camera_tracks
+                        .key_frames
+                        .iter()
+                        .rposition(|&key| key <= frame)
+                        .unwrap_or(0);
+                    let (key, span) = match camera_keys.get(index) {
+                        Some(table) => (format!("animation.camera[{index}]"), table.span()),
+                        None => ("camera".to_owned(), table.span()),
+                    };
+                    let message =
+                        format!("leaves the camera undefined at frame {frame}: {problem}");
+                    return Err(self.error(Some(span), Some(key), message));
+                }
+            }
+        }
+        Ok(animation)
+    }
+
+    /// The camera's tracks from `[[animation.camera]]`, with `[camera]` for what they leave out.
+    fn camera_keys(
+        &self,
+        camera: &CameraTable,
+        keys: &[Spanned<Table<CameraKeyTable>>],
+        frames: u32,
+    ) -> Result<CameraTracks, SceneError> {
+        let mut positions = Vec::new();
+        let mut rotations = Vec::new();
+        let mut targets = Vec::new();
+        let mut ups = Vec::new();
+        // Which of `rotation` and `look_at` orients the camera, and where it was first given.
+        let mut orientation: Option<(&str, String)> = if camera.rotation.is_some() {
+            Some(("rotation", "camera.rotation".to_owned()))
+        } else {
+            camera
+                .look_at
+                .as_ref()
+                .map(|_| ("look_at", "camera.look_at".to_owned()))
+        };
+        let mut seen = Vec::new();
+        let mut first_up = None;
+        let mut key_frames = Vec::new();
+        for (index, table) in keys.iter().enumerate() {
+            let key = format!("animation.camera[{index}]");
+            let entry = &table.get_ref().0;
+            let (frame, frame_value) = self.key_frame(&entry.frame, table.span(), &key, frames)?;
+            self.once(&mut seen, frame, frame_value, &key, "the camera")?;
+            key_frames.push(frame);
+            let fields = [&entry.position, &entry.rotation, &entry.look_at, &entry.up];
+            if fields.iter().all(|field| field.is_none()) {
+                let message =
+                    "sets nothing; a camera keyframe takes position, rotation, look_at or up";
+                return Err(self.error(Some(table.span()), Some(key), message.to_owned()));
+            }
+            for (name, field) in [("rotation", &entry.rotation), ("look_at", &entry.look_at)] {
+                let Some(value) = field else { continue };
+                let this = format!("{key}.{name}");
+                match &orientation {
+                    Some((other, first)) if *other != name => {
+                        let rule = format!(
+                            "cannot be combined with {first}; orient the camera with rotation or look_at, not both"
+                        );
+                        return Err(self.at(value, &this, &rule));
+                    }
+                    Some(_) => {}
+                    None => orientation = Some((name, this)),
+                }
+            }
+            if let Some(value) = &entry.position {
+                positions.push((frame, self.point(value, &format!("{key}.position"))?));
+            }
+            if let Some(value) = &entry.rotation {
+                let key = format!("{key}.rotation");
+                let matrix = self.rotation(value, &key)?;
+                rotations.push((frame, self.proper_rotation(matrix, value, &key)?));
+            }
+            if let Some(value) = &entry.look_at {
+                targets.push((frame, self.point(value, &format!("{key}.look_at"))?));
+            }
+            if let Some(value) = &entry.up {
+                let key = format!("{key}.up");
+                ups.push((frame, self.point(value, &key)?));
+                first_up = first_up.or(Some((value, key)));
+            }
+        }
+        let aim = match orientation {
+            Some(("look_at", _)) => {
+                let target = match &camera.look_at {
+                    Some(value) if targets.is_empty() => {
+                        vec![(0, self.point(value, "camera.look_at")?)]
+                    }
+                    _ => targets,
+                };
+                if ups.is_empty() {
+                    ups.push((0, self.up(&camera.up, "camera.up")?));
+                }
+                Aim::LookAt {
+                    target: Track::new(target),
+                    up: Track::new(ups),
+                }
+            }
+            _ => {
+                if let Some((value, key)) = first_up {
+                    return Err(self.at(value, &key, "is only used with look_at"));
+                }
+                if rotations.is_empty() {
+                    Aim::Fixed
+                } else {
+                    Aim::Rotation(Track::new(rotations))
+                }
+            }
+        };
+        Ok(CameraTracks {
+            position: Track::new(positions),
+            aim,
+            key_frames,
+        })
+    }
+
+    /// A keyframe rotation as a quaternion; interpolating it needs a true rotation.
+    fn proper_rotation(
+        &self,
+        matrix: Mat3,
+        value: &Spanned<Value>,
+        key: &str,
+    ) -> Result<Quat, SceneError> {
+        let orthonormal =
+            (matrix.transpose() * matrix).abs_diff_eq(Mat3::IDENTITY, ROTATION_TOLERANCE);
+        if orthonormal && matrix.determinant() > 0.0 {
+            Ok(Quat::from_mat3(&matrix))
+        } else {
+            let rule = format!(
+                "must be a rotation (orthonormal rows, determinant 1, within {ROTATION_TOLERANCE}) to be interpolated"
+            );
+            Err(self.invalid(value, key, &rule))
+        }
+    }
+
+    /// The tracks of each sphere, by index, from `[[animation.spheres]]`.
+    fn sphere_keys(
+        &self,
+        count: usize,
+        names: &[(String, usize)],
+        keys: &[Spanned<Table<SphereKeyTable>>],
+        frames: u32,
+    ) -> Result<Vec<SphereTracks>, SceneError> {
+        let mut tracks = vec![SphereKeys::default(); count];
+        let mut seen = Vec::new();
+        for (index, table) in keys.iter().enumerate() {
+            let key = format!("animation.spheres[{index}]");
+            let entry = &table.get_ref().0;
+            let what = "the name of a sphere in [[spheres]]";
+            let name_value = self.required(&entry.name, table.span(), &key, "name", what)?;
+            let name_key = format!("{key}.name");
+            let named = match name_value.get_ref() {
+                Value::String(name) => names.iter().find(|(known, _)| known == name),
+                _ => return Err(self.invalid(name_value, &name_key, "must be a string")),
+            };
+            let Some((name, sphere)) = named else {
+                let known = names
+                    .iter()
+                    .map(|(name, _)| format!("{name:?}"))
+                    .collect::<Vec<_>>();
+                let rule = if known.is_empty() {
+                    "must name a sphere, but no sphere has a `name`; give one in [[spheres]]"
+                        .to_owned()
+                } else {
+                    format!("must name a sphere: {}", known.join(", "))
+                };
+                return Err(self.invalid(name_value, &name_key, &rule));
+            };
+            let (frame, frame_value) = self.key_frame(&entry.frame, table.span(), &key, frames)?;
+            let target = format!("sphere {name:?}");
+            self.once(&mut seen, (*sphere, frame), frame_value, &key, &target)?;
+            let keys = &mut tracks[*sphere];
+            let fields = [
+                &entry.center,
+                &entry.radius,
+                &entry.color,
+                &entry.reflective,
+            ];
+            if fields.iter().all(|field| field.is_none()) {
+                let message =
+                    "sets nothing; a sphere keyframe takes center, radius, color or reflective";
+                return Err(self.error(Some(table.span()), Some(key), message.to_owned()));
+            }
+            if let Some(value) = &entry.center {
+                keys.center
+                    .push((frame, self.point(value, &format!("{key}.center"))?));
+            }
+            if let Some(value) = &entry.radius {
+                keys.radius
+                    .push((frame, self.radius(value, &format!("{key}.radius"))?));
+            }
+            if let Some(value) = &entry.color {
+                keys.color
+                    .push((frame, self.color(value, &format!("{key}.color"))?));
+            }
+            if let Some(value) = &entry.reflective {
+                keys.reflective
+                    .push((frame, self.reflective(value, &format!("{key}.reflective"))?));
+            }
+        }
+        Ok(tracks.into_iter().map(SphereKeys::into_tracks).collect())
+    }
+
+    /// Refuses a second keyframe of the same camera or sphere at the same frame.
+    fn once<T: PartialEq>(
+        &self,
+        seen: &mut Vec<(T, String)>,
+        slot: T,
+        frame_value: &Spanned<Value>,
+        key: &str,
+        target: &str,
+    ) -> Result<(), SceneError> {
+        if let Some((_, first)) = seen.iter().find(|(known, _)| *known == slot) {
+            let message =
+                format!("is already a keyframe of {target} ({first}); one keyframe per frame");
+            return Err(self.at(frame_value, &format!("{key}.frame"), &message));
+        }
+        seen.push((slot, key.to_owned()));
+        Ok(())
     }
 
     fn light(&self, table: &Spanned<Table<LightTable>>, key: &str) -> Result<Light, SceneError> {

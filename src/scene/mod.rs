@@ -4,12 +4,14 @@
 //! ([`book::reflections`]) or by code (tests, benchmarks). The backends never see TOML,
 //! and this module knows neither backend.
 
+pub mod animation;
 pub mod book;
 mod camera;
 pub mod load;
 
+pub use animation::{Animation, MAX_FRAMES};
 pub use camera::{Camera, Viewport};
-pub use load::{load_scene, parse_scene};
+pub use load::{load_animation, load_scene, parse_animation, parse_scene};
 
 use glam::Vec3;
 

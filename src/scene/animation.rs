@@ -1,0 +1,296 @@
+//! Animated scenes: keyframe tracks over a plain [`Scene`].
+//!
+//! An [`Animation`] is a scene, a frame count, and tracks that replace some of its values per
+//! frame. Each animated property (the camera's position, a sphere's radius, ...) is its own
+//! track, made of the keyframes that set it: linear between two keyframes, held before the first
+//! and after the last, and exactly the keyframe's value on its frame. [`Animation::scene_at`]
+//! yields a plain `Scene`, so the backends never know about animation, and a frame depends only
+//! on its global index: any subset of frames renders exactly what a full run renders.
+
+use glam::{Mat3, Quat, Vec3};
+
+use super::{Camera, Scene};
+
+/// The most frames an animation may have. It bounds what a scene file can make the renderer
+/// plan and check (every frame's camera is validated when the file is loaded).
+pub const MAX_FRAMES: u32 = 1_000_000;
+
+/// One animated property: `(frame, value)` keys in ascending frame order, frames distinct.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Track<T> {
+    keys: Vec<(u32, T)>,
+}
+
+/// How a value is blended between two keyframes.
+pub trait Interpolate: Copy {
+    /// The value a fraction `t` (strictly between 0 and 1) of the way from `self` to `to`.
+    fn interpolate(self, to: Self, t: f32) -> Self;
+}
+
+impl Interpolate for f32 {
+    fn interpolate(self, to: f32, t: f32) -> f32 {
+        self + (to - self) * t
+    }
+}
+
+impl Interpolate for Vec3 {
+    fn interpolate(self, to: Vec3, t: f32) -> Vec3 {
+        self.lerp(to, t)
+    }
+}
+
+/// Rotations turn at a constant rate (spherical interpolation): blending the matrices entry by
+/// entry would shrink and shear the view half way through a turn.
+impl Interpolate for Quat {
+    fn interpolate(self, to: Quat, t: f32) -> Quat {
+        self.slerp(to, t)
+    }
+}
+
+impl<T: Interpolate> Track<T> {
+    /// A track from keys in any order, at distinct frames (the loader refuses a frame keyed
+    /// twice; were it not, the later key in frame order would win).
+    pub fn new(mut keys: Vec<(u32, T)>) -> Track<T> {
+        keys.sort_by_key(|&(frame, _)| frame);
+        Track { keys }
+    }
+
+    /// The value at `frame`, or `None` for a track without keys.
+    pub fn at(&self, frame: u32) -> Option<T> {
+        let after = self.keys.partition_point(|&(key, _)| key <= frame);
+        match (
+            after.checked_sub(1).map(|i| self.keys[i]),
+            self.keys.get(after),
+        ) {
+            (Some((key, value)), _) if key == frame => Some(value),
+            (Some((from_frame, from)), Some(&(to_frame, to))) => {
+                let t = (frame - from_frame) as f32 / (to_frame - from_frame) as f32;
+                Some(from.interpolate(to, t))
+            }
+            (Some((_, held)), None) | (None, Some(&(_, held))) => Some(held),
+            (None, None) => None,
+        }
+    }
+}
+
+impl<T> Default for Track<T> {
+    fn default() -> Self {
+        Track { keys: Vec::new() }
+    }
+}
+
+/// Where the camera looks, when it is animated.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum Aim {
+    /// The scene's `rotation`, unchanged.
+    #[default]
+    Fixed,
+    /// Keyframed rotations, interpolated at a constant angular rate.
+    Rotation(Track<Quat>),
+    /// Towards a target point, with an up direction, each a track of at least one key.
+    LookAt {
+        target: Track<Vec3>,
+        up: Track<Vec3>,
+    },
+}
+
+/// The keyframed values of one sphere; an empty track keeps the scene's value.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SphereTracks {
+    pub center: Track<Vec3>,
+    pub radius: Track<f32>,
+    pub color: Track<Vec3>,
+    pub reflective: Track<f32>,
+}
+
+/// A scene and how it changes from frame to frame. A still scene is an animation of one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Animation {
+    scene: Scene,
+    frames: u32,
+    camera_position: Track<Vec3>,
+    aim: Aim,
+    /// Per sphere of `scene`, by index.
+    spheres: Vec<SphereTracks>,
+}
+
+impl Animation {
+    /// A scene that does not move: one frame.
+    pub fn still(scene: Scene) -> Animation {
+        let spheres = vec![SphereTracks::default(); scene.spheres.len()];
+        Animation {
+            scene,
+            frames: 1,
+            camera_position: Track::default(),
+            aim: Aim::Fixed,
+            spheres,
+        }
+    }
+
+    /// `scene` over `frames` frames. `spheres` holds the tracks of the first spheres of the
+    /// scene (the rest stay still). The loader has checked that the camera is well defined on
+    /// every frame (see [`look_at`]).
+    pub fn new(
+        scene: Scene,
+        frames: u32,
+        camera_position: Track<Vec3>,
+        aim: Aim,
+        mut spheres: Vec<SphereTracks>,
+    ) -> Animation {
+        spheres.resize_with(scene.spheres.len(), SphereTracks::default);
+        Animation {
+            scene,
+            frames,
+            camera_position,
+            aim,
+            spheres,
+        }
+    }
+
+    /// The scene as the file states it, before any keyframe applies (image size, lights, ...).
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The number of frames, at least 1; frames are numbered from 0.
+    pub fn frames(&self) -> u32 {
+        self.frames
+    }
+
+    /// The camera of `frame`, or why it is undefined there (a target on the camera, an up
+    /// direction along the view).
+    pub fn camera_at(&self, frame: u32) -> Result<Camera, &'static str> {
+        let mut camera = self.scene.camera;
+        if let Some(position) = self.camera_position.at(frame) {
+            camera.position = position;
+        }
+        match &self.aim {
+            Aim::Fixed => {}
+            Aim::Rotation(track) => {
+                if let Some(rotation) = track.at(frame) {
+                    camera.rotation = Mat3::from_quat(rotation);
+                }
+            }
+            Aim::LookAt { target, up } => {
+                let (Some(target), Some(up)) = (target.at(frame), up.at(frame)) else {
+                    return Err("look_at and up need a keyframe each");
+                };
+                camera.rotation = look_at(camera.position, target, up)?;
+            }
+        }
+        Ok(camera)
+    }
+
+    /// The plain scene of `frame` (frames past the last hold the last).
+    pub fn scene_at(&self, frame: u32) -> Scene {
+        let mut scene = self.scene.clone();
+        // Checked for every frame by the loader; a hand-built degenerate aim keeps the scene's.
+        if let Ok(camera) = self.camera_at(frame) {
+            scene.camera = camera;
+        }
+        for (sphere, tracks) in scene.spheres.iter_mut().zip(&self.spheres) {
+            sphere.center = tracks.center.at(frame).unwrap_or(sphere.center);
+            sphere.radius = tracks.radius.at(frame).unwrap_or(sphere.radius);
+            sphere.color = tracks.color.at(frame).unwrap_or(sphere.color);
+            sphere.reflective = tracks.reflective.at(frame).unwrap_or(sphere.reflective);
+        }
+        scene
+    }
+}
+
+/// The camera rotation that looks from `position` towards `target` with `up` pointing up in the
+/// image: the columns are the image's right, up and forward axes, as the book's camera has them
+/// (x right, y up, z forward, left-handed).
+pub fn look_at(position: Vec3, target: Vec3, up: Vec3) -> Result<Mat3, &'static str> {
+    let forward = (target - position)
+        .try_normalize()
+        .ok_or("look_at must differ from the camera position")?;
+    // Below this the roll of the view would be decided by rounding error.
+    let right = up.normalize_or_zero().cross(forward);
+    if right.length() <= 1e-3 {
+        return Err("up must not be parallel to the view direction (look_at - position)");
+    }
+    let right = right.normalize();
+    Ok(Mat3::from_cols(right, forward.cross(right), forward))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn track<T: Interpolate>(keys: &[(u32, T)]) -> Track<T> {
+        Track::new(keys.to_vec())
+    }
+
+    #[test]
+    fn tracks_interpolate_linearly_and_hold_outside_their_keys() {
+        let radius = track(&[(10, 1.0), (20, 3.0), (30, 2.0)]);
+        let expected = [
+            (0, 1.0),
+            (10, 1.0),
+            (15, 2.0),
+            (18, 2.6),
+            (20, 3.0),
+            (25, 2.5),
+            (30, 2.0),
+            (99, 2.0),
+        ];
+        for (frame, value) in expected {
+            let at = radius.at(frame).unwrap();
+            assert!((at - value).abs() < 1e-6, "frame {frame}: {at} != {value}");
+        }
+        assert_eq!(Track::<f32>::default().at(3), None);
+        assert_eq!(track(&[(4, 7.0)]).at(0), Some(7.0));
+    }
+
+    #[test]
+    fn keys_may_come_in_any_order() {
+        let center = track(&[(8, Vec3::splat(8.0)), (0, Vec3::ZERO)]);
+        assert_eq!(center.at(2), Some(Vec3::splat(2.0)));
+    }
+
+    #[test]
+    fn rotations_turn_at_a_constant_rate() {
+        let quarter = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+        let turn = track(&[(0, Quat::IDENTITY), (10, quarter)]);
+        let half = Mat3::from_quat(turn.at(5).unwrap());
+        let eighth = Mat3::from_rotation_y(std::f32::consts::FRAC_PI_4);
+        assert!(half.abs_diff_eq(eighth, 1e-6), "{half} != {eighth}");
+    }
+
+    #[test]
+    fn look_at_matches_the_books_rotated_camera() {
+        // The book's demo 06 turns the camera 45 degrees: its rotation matrix, row-major.
+        let s = std::f32::consts::FRAC_1_SQRT_2;
+        let book = Mat3::from_cols_array_2d(&[[s, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, s]]);
+        let rotation = look_at(Vec3::new(3.0, 0.0, 1.0), Vec3::new(2.0, 0.0, 2.0), Vec3::Y);
+        assert!(rotation.unwrap().abs_diff_eq(book.transpose(), 1e-6));
+        assert_eq!(
+            look_at(Vec3::ZERO, Vec3::Z, Vec3::Y).unwrap(),
+            Mat3::IDENTITY
+        );
+        assert!(look_at(Vec3::ONE, Vec3::ONE, Vec3::Y).is_err());
+        assert!(look_at(Vec3::ZERO, Vec3::Y * 5.0, Vec3::Y).is_err());
+    }
+
+    #[test]
+    fn scene_at_moves_named_spheres_and_the_camera() {
+        let mut scene = crate::scene::book::reflections();
+        scene.spheres.truncate(2);
+        let red = SphereTracks {
+            center: track(&[(0, Vec3::ZERO), (4, Vec3::new(4.0, 0.0, 8.0))]),
+            color: track(&[(2, Vec3::new(0.0, 0.0, 255.0))]),
+            ..SphereTracks::default()
+        };
+        let position = track(&[(0, Vec3::ZERO), (4, Vec3::new(0.0, 4.0, 0.0))]);
+        let animation = Animation::new(scene.clone(), 5, position, Aim::Fixed, vec![red]);
+        let frame = animation.scene_at(1);
+        assert_eq!(frame.spheres[0].center, Vec3::new(1.0, 0.0, 2.0));
+        assert_eq!(frame.spheres[0].color, Vec3::new(0.0, 0.0, 255.0));
+        assert_eq!(frame.spheres[0].radius, scene.spheres[0].radius);
+        assert_eq!(frame.spheres[1], scene.spheres[1]);
+        assert_eq!(frame.camera.position, Vec3::new(0.0, 1.0, 0.0));
+        assert_eq!(frame.lights, scene.lights);
+        assert_eq!(Animation::still(scene.clone()).scene_at(0), scene);
+    }
+}
