@@ -1,17 +1,29 @@
 //! The `raypack` command line: parse, run, map the outcome to an exit code.
 
+use std::collections::BTreeSet;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
 
+use raypack::batch::{self, FrameSpec, Input, Job, OutputPattern, Rendered, Shard, Stop};
 use raypack::film;
 use raypack::render::{self, Backend, RenderStats};
-use raypack::scene::{self, RenderOverrides, Scene};
+use raypack::scene::{self, Animation, RenderOverrides, Scene};
 
 const EXIT_CODES: &str = "Exit codes: 0 success, 1 failure (I/O, or `diff` over its limits), \
-2 usage error, 3 invalid scene (nothing is traced or written).";
+2 usage error, 3 invalid scene (nothing is traced or written; with --keep-going, the other \
+scenes are), 130 / 143 stopped by SIGINT / SIGTERM (finished images are kept; rerun with \
+--skip-existing).";
+
+/// The name and `{scene}` of the scene rendered when none is given.
+const BUILT_IN: (&str, &str) = ("<built-in raytracer-05>", "raytracer-05");
 
 #[derive(Parser)]
 #[command(
@@ -27,7 +39,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render a scene (the book's reflections demo when none is given) to PNG or PPM.
+    /// Render scenes or animations (the book's reflections demo when none is given) to PNG or PPM.
     #[command(after_help = EXIT_CODES)]
     Render(RenderArgs),
     /// Validate scene files without rendering them.
@@ -44,11 +56,25 @@ enum Command {
 
 #[derive(clap::Args)]
 struct RenderArgs {
-    /// Scene file (TOML); default: the built-in copy of scenes/book/raytracer-05.toml.
-    scene: Option<PathBuf>,
-    /// Output image; the format comes from the extension (.png or .ppm).
-    #[arg(short, long, default_value = "render.png")]
-    output: PathBuf,
+    /// Scene files (TOML); default: the built-in copy of scenes/book/raytracer-05.toml.
+    scenes: Vec<PathBuf>,
+    /// Output image, or a pattern for many: {scene} is the scene file's stem, {frame} the frame
+    /// index, {frame:04} the same zero-padded; the format comes from the extension (.png, .ppm).
+    #[arg(short, long, default_value = "render.png", value_parser = OutputPattern::parse)]
+    output: OutputPattern,
+    /// Frames of animated scenes to render: 7, 0-99, 0-99:5, 1,3,7-20:2 (default: all).
+    #[arg(long, value_name = "SPEC", value_parser = FrameSpec::parse)]
+    frames: Option<FrameSpec>,
+    /// Render only shard K of N (0-based): every N-th image of the batch, starting at the K-th.
+    #[arg(long, value_name = "K/N", value_parser = str::parse::<Shard>)]
+    shard: Option<Shard>,
+    /// Skip images whose output file exists (a rerun of a stopped batch renders the rest).
+    #[arg(long)]
+    skip_existing: bool,
+    /// Render the valid scenes when some are invalid, and go on after a failed write; the exit
+    /// code still reports the failure.
+    #[arg(long)]
+    keep_going: bool,
     /// Image width in pixels, replacing the scene's.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(scene::MAX_SIDE)))]
     width: Option<u32>,
@@ -165,62 +191,284 @@ fn version() -> &'static str {
     VERSION.as_str()
 }
 
-fn load(path: Option<&Path>) -> Result<(Scene, String), Failure> {
-    match path {
-        Some(path) => Ok((scene::load_scene(path)?, path.display().to_string())),
-        None => Ok((scene::book::reflections(), "<built-in raytracer-05>".into())),
+/// The batch's scenes: the files given, or the built-in scene. Each invalid file is a message.
+fn load_inputs(paths: &[PathBuf]) -> (Vec<Input>, Vec<raypack::Error>) {
+    if paths.is_empty() {
+        let (name, stem) = BUILT_IN;
+        let animation = Animation::still(scene::book::reflections());
+        let input = Input {
+            name: name.to_owned(),
+            stem: stem.to_owned(),
+            animation,
+        };
+        return (vec![input], Vec::new());
     }
+    let mut inputs = Vec::new();
+    let mut invalid = Vec::new();
+    for path in paths {
+        match scene::load_animation(path) {
+            Ok(animation) => inputs.push(Input {
+                name: path.display().to_string(),
+                stem: path
+                    .file_stem()
+                    .map_or_else(String::new, |stem| stem.to_string_lossy().into_owned()),
+                animation,
+            }),
+            Err(error) => invalid.push(error),
+        }
+    }
+    (inputs, invalid)
 }
 
 fn render_command(args: RenderArgs) -> Result<(), Failure> {
-    film::Format::from_path(&args.output)?;
-    check_output_folder(&args.output)?;
-    let (scene, name) = load(args.scene.as_deref())?;
+    // The format is checked before anything is loaded; `x` and 0 stand for any scene and frame.
+    film::Format::from_path(&args.output.path("x", 0))?;
+    let (inputs, invalid) = load_inputs(&args.scenes);
+    let invalid_count = invalid.len();
+    let mut invalid = invalid.into_iter();
+    if !args.keep_going {
+        if let Some(first) = invalid.next() {
+            if invalid_count == 1 {
+                return Err(first.into());
+            }
+            for error in std::iter::once(first).chain(invalid) {
+                eprintln!("raypack: {error}");
+            }
+            return Err(Failure {
+                code: 3,
+                error: anyhow::anyhow!(
+                    "{invalid_count} of {} scenes are invalid; nothing was rendered (--keep-going renders the others)",
+                    args.scenes.len()
+                ),
+            });
+        }
+    }
+    // With --keep-going, each invalid scene is reported now and listed again at the end.
+    let invalid: Vec<String> = invalid.map(|error| error.to_string()).collect();
+    for error in &invalid {
+        eprintln!("raypack: {error}");
+    }
     let overrides = RenderOverrides {
         width: args.width,
         height: args.height,
         recursion_depth: args.depth,
     };
-    overrides.validate(&scene).map_err(usage)?;
-    let scene = scene.with_overrides(&overrides);
-    let backend = Backend::from(args.backend);
-
-    let ((image, stats), threads) = render::with_threads(args.threads, || {
+    for input in &inputs {
+        overrides.validate(input.animation.scene()).map_err(usage)?;
+    }
+    let planned = batch::plan(&inputs, args.frames.as_ref(), &args.output).map_err(usage)?;
+    let single = args.scenes.len() <= 1 && planned.len() == 1;
+    let planned_count = planned.len();
+    let mut jobs = match args.shard {
+        Some(shard) => shard.select(planned),
+        None => planned,
+    };
+    let selected = jobs.len();
+    if args.skip_existing {
+        jobs.retain(|job| !job.path.exists());
+    }
+    let folders: BTreeSet<&Path> = jobs.iter().filter_map(|job| job.path.parent()).collect();
+    for folder in folders {
+        check_output_folder(folder)?;
+    }
+    let settings = batch::Settings {
+        backend: Backend::from(args.backend),
+        overrides,
+        keep_going: args.keep_going,
+    };
+    // A single image keeps the default signal behaviour: it holds no temporary file while it
+    // traces, and Ctrl-C should not wait for a large image to finish.
+    let stop = if single {
+        Stop::default()
+    } else {
+        Stop::on_signals().map_err(|e| anyhow::anyhow!("cannot handle signals: {e}"))?
+    };
+    let (summary, threads, failures) = render::with_threads(args.threads, || {
+        let threads = rayon::current_num_threads();
+        let reporter = Reporter::new(&inputs, &settings, threads, args.stats, single, jobs.len());
+        let summary = batch::run(&inputs, &jobs, &settings, &stop, &|rendered| {
+            reporter.report(rendered)
+        });
+        reporter.finish();
+        let failures = reporter.failures.into_inner();
         (
-            render::render(&scene, backend),
-            rayon::current_num_threads(),
+            summary,
+            threads,
+            failures.unwrap_or_else(|poisoned| poisoned.into_inner()),
         )
     })?;
-    film::write_image(&image.to_rgb8(), &args.output)?;
-
-    eprintln!(
-        "{}",
-        summary_line(&args.output, &scene, backend, threads, &stats)
-    );
-    if let Some(StatsFormat::Json) = args.stats {
-        println!(
-            "{}",
-            stats_json(&name, &args.output, &scene, backend, threads, &stats)
+    if !single {
+        let mut line = format!(
+            "raypack: {} of {} images in {:.3} s ({:.1} images/s, {:.1} Mrays/s) on {threads} thread{}",
+            summary.finished,
+            jobs.len(),
+            summary.elapsed.as_secs_f64(),
+            summary.images_per_second(),
+            summary.mrays_per_second(),
+            if threads == 1 { "" } else { "s" },
         );
+        if let Some(shard) = &args.shard {
+            line.push_str(&format!(
+                "; shard {shard} has {selected} of the batch's {planned_count}"
+            ));
+        }
+        if args.skip_existing {
+            line.push_str(&format!(
+                "; {} skipped, already written",
+                selected - jobs.len()
+            ));
+        }
+        eprintln!("{line}");
     }
-    Ok(())
+    if let Some(signal) = stop.requested() {
+        let name = match signal {
+            signal_hook::consts::SIGTERM => "SIGTERM",
+            _ => "SIGINT",
+        };
+        return Err(Failure {
+            code: u8::try_from(128 + signal).unwrap_or(1),
+            error: anyhow::anyhow!(
+                "stopped by {name}: {} of {} images finished; rerun with --skip-existing to render the other {}",
+                summary.finished,
+                jobs.len(),
+                jobs.len() - summary.finished
+            ),
+        });
+    }
+    if !invalid.is_empty() {
+        return Err(Failure {
+            code: 3,
+            error: anyhow::anyhow!(
+                "{} of {} scenes are invalid and were not rendered:\n  {}",
+                invalid.len(),
+                args.scenes.len(),
+                invalid.join("\n  ")
+            ),
+        });
+    }
+    match failures.len() {
+        0 => Ok(()),
+        1 if single => Err(anyhow::anyhow!("{}", failures[0]).into()),
+        count => Err(anyhow::anyhow!(
+            "{count} images could not be written:\n  {}",
+            failures.join("\n  ")
+        )
+        .into()),
+    }
 }
 
-/// Refuses an output whose folder does not exist before any time is spent tracing.
-fn check_output_folder(output: &Path) -> Result<(), Failure> {
-    let folder = match output.parent() {
-        Some(parent) if !parent.as_os_str().is_empty() => parent,
-        _ => return Ok(()),
-    };
-    if folder.is_dir() {
+/// Refuses an output folder that does not exist before any time is spent tracing.
+fn check_output_folder(folder: &Path) -> Result<(), Failure> {
+    if folder.as_os_str().is_empty() || folder.is_dir() {
         Ok(())
     } else {
-        Err(anyhow::anyhow!(
-            "{}: the output folder {} does not exist",
-            output.display(),
-            folder.display()
-        )
-        .into())
+        Err(anyhow::anyhow!("the output folder {} does not exist", folder.display()).into())
+    }
+}
+
+/// Progress and figures of a run, from whichever worker finishes an image: the one-line
+/// summary for a single image; a bar on a terminal, plain lines in a log otherwise; and JSON
+/// lines on stdout with `--stats json`.
+struct Reporter<'a> {
+    inputs: &'a [Input],
+    backend: Backend,
+    threads: usize,
+    stats: Option<StatsFormat>,
+    single: bool,
+    bar: Option<ProgressBar>,
+    total: usize,
+    done: AtomicUsize,
+    rays: Mutex<u64>,
+    start: Instant,
+    failures: Mutex<Vec<String>>,
+}
+
+impl<'a> Reporter<'a> {
+    fn new(
+        inputs: &'a [Input],
+        settings: &batch::Settings,
+        threads: usize,
+        stats: Option<StatsFormat>,
+        single: bool,
+        total: usize,
+    ) -> Reporter<'a> {
+        let bar = (!single && std::io::stderr().is_terminal()).then(|| {
+            let style =
+                ProgressStyle::with_template("{wide_bar} {pos}/{len} images, ETA {eta}, {msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar());
+            ProgressBar::new(total as u64).with_style(style)
+        });
+        Reporter {
+            inputs,
+            backend: settings.backend,
+            threads,
+            stats,
+            single,
+            bar,
+            total,
+            done: AtomicUsize::new(0),
+            rays: Mutex::new(0),
+            start: Instant::now(),
+            failures: Mutex::new(Vec::new()),
+        }
+    }
+
+    fn report(&self, rendered: Rendered<'_>) {
+        let Rendered {
+            job,
+            scene,
+            stats,
+            written,
+        } = rendered;
+        if let Err(error) = written {
+            let message = format!("{error}");
+            self.println(&format!("raypack: {message}"));
+            self.failures
+                .lock()
+                .unwrap_or_else(|poisoned| poisoned.into_inner())
+                .push(message);
+            return;
+        }
+        let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+        let rays = {
+            let mut rays = self
+                .rays
+                .lock()
+                .unwrap_or_else(|poisoned| poisoned.into_inner());
+            *rays += stats.rays.total();
+            *rays
+        };
+        let elapsed = self.start.elapsed().as_secs_f64().max(1e-9);
+        let summary = summary_line(&job.path, scene, self.backend, self.threads, &stats);
+        if self.single {
+            eprintln!("{summary}");
+        } else if let Some(bar) = &self.bar {
+            bar.set_message(format!("{:.1} Mrays/s", rays as f64 / elapsed / 1e6));
+            bar.inc(1);
+        } else {
+            let eta = elapsed / done as f64 * (self.total - done) as f64;
+            eprintln!("[{done}/{}] {summary}; ETA {eta:.0} s", self.total);
+        }
+        if let Some(StatsFormat::Json) = self.stats {
+            let name = &self.inputs[job.input].name;
+            println!(
+                "{}",
+                stats_json(name, job, scene, self.backend, self.threads, &stats)
+            );
+        }
+    }
+
+    fn println(&self, line: &str) {
+        match &self.bar {
+            Some(bar) => bar.println(line),
+            None => eprintln!("{line}"),
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
     }
 }
 
@@ -259,7 +507,7 @@ fn simd_of(backend: Backend) -> &'static str {
 
 fn stats_json(
     name: &str,
-    output: &Path,
+    job: &Job,
     scene: &Scene,
     backend: Backend,
     threads: usize,
@@ -267,7 +515,8 @@ fn stats_json(
 ) -> serde_json::Value {
     serde_json::json!({
         "scene": name,
-        "path": output.display().to_string(),
+        "frame": job.frame,
+        "path": job.path.display().to_string(),
         "width": scene.render.width,
         "height": scene.render.height,
         "recursion_depth": scene.render.recursion_depth,

@@ -1,0 +1,323 @@
+//! Batch rendering: many scenes and frames in one process, split across machines by shards,
+//! safe to kill and rerun.
+//!
+//! A batch is planned ([`plan`]) as the list of every image, scene by scene and frame by frame
+//! in ascending order. That list is the same on every machine, so a [`Shard`] can take its share
+//! of it without a coordinator. [`run`] renders a list of jobs keeping every core busy: small
+//! images side by side, one per worker, large ones one at a time across all workers. Every
+//! image depends only on its scene and frame, so its bytes do not depend on the shard, the
+//! thread count or the order in which images finish.
+
+pub mod frames;
+pub mod pattern;
+pub mod shard;
+
+pub use frames::FrameSpec;
+pub use pattern::OutputPattern;
+pub use shard::Shard;
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use crate::error::Error;
+use crate::film;
+use crate::render::{self, Backend, RayCounts, RenderStats};
+use crate::scene::{Animation, RenderOverrides, Scene};
+
+/// Images below this many pixels are rendered one per worker, side by side: splitting a small
+/// image's rows over all cores costs more in synchronisation than it gains, and leaves cores
+/// idle at the end of each image.
+pub const SMALL_IMAGE_PIXELS: u64 = 256 * 1024;
+
+/// A scene file of a batch.
+pub struct Input {
+    /// How messages name it: the path as given.
+    pub name: String,
+    /// What `{scene}` becomes in output names: the file stem.
+    pub stem: String,
+    pub animation: Animation,
+}
+
+/// One image of a batch.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Job {
+    /// Index into the batch's inputs.
+    pub input: usize,
+    /// The global frame index.
+    pub frame: u32,
+    pub path: PathBuf,
+}
+
+/// Every image of `inputs`: each scene's `frames` (all of its frames when `None`), named by
+/// `pattern`. Refuses a selection past a scene's last frame, and names that would collide.
+pub fn plan(
+    inputs: &[Input],
+    frames: Option<&FrameSpec>,
+    pattern: &OutputPattern,
+) -> Result<Vec<Job>, String> {
+    let selected = frames.map(FrameSpec::expand);
+    let mut jobs = Vec::new();
+    for (index, input) in inputs.iter().enumerate() {
+        let count = input.animation.frames();
+        let frames = match &selected {
+            Some(frames) => match frames.last() {
+                Some(&last) if last >= count => {
+                    return Err(format!(
+                        "{}: --frames selects frame {last}, but the scene has {}",
+                        input.name,
+                        match count {
+                            1 => "only frame 0 (it has no [animation])".to_owned(),
+                            _ => format!("frames 0 to {}", count - 1),
+                        }
+                    ));
+                }
+                _ => frames.clone(),
+            },
+            None => (0..count).collect(),
+        };
+        jobs.extend(frames.into_iter().map(|frame| Job {
+            input: index,
+            frame,
+            path: pattern.path(&input.stem, frame),
+        }));
+    }
+    if inputs.len() > 1 && !pattern.has_scene() {
+        return Err(format!(
+            "{} scenes need an output pattern with {{scene}} (as in -o 'out/{{scene}}.png') so that their images do not overwrite each other",
+            inputs.len()
+        ));
+    }
+    let animated = jobs.windows(2).any(|pair| pair[0].input == pair[1].input);
+    if animated && !pattern.has_frame() {
+        return Err(
+            "several frames of a scene need an output pattern with {frame} or {frame:04} (as in -o 'out/{scene}_{frame:04}.png')"
+                .to_owned(),
+        );
+    }
+    let mut owners: HashMap<&Path, &Job> = HashMap::new();
+    for job in &jobs {
+        if let Some(first) = owners.insert(&job.path, job) {
+            return Err(format!(
+                "{} frame {} and {} frame {} would both be written to {}; scenes with the same file name need the folder in the pattern or distinct names",
+                inputs[first.input].name,
+                first.frame,
+                inputs[job.input].name,
+                job.frame,
+                job.path.display()
+            ));
+        }
+    }
+    Ok(jobs)
+}
+
+/// How to render every image of a batch.
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    pub backend: Backend,
+    pub overrides: RenderOverrides,
+    /// Go on after an image fails to be written (otherwise no new image is started).
+    pub keep_going: bool,
+}
+
+/// A request to stop a batch, shared with the signal handlers: no new image is started once it
+/// is set; the images being traced are finished and written.
+#[derive(Debug, Clone, Default)]
+pub struct Stop {
+    signal: Arc<AtomicUsize>,
+    requested: Arc<AtomicBool>,
+}
+
+impl Stop {
+    /// A stop that SIGINT or SIGTERM requests. A second signal ends the process at once (exit
+    /// status 128 + the signal number), for a batch whose current images take too long.
+    pub fn on_signals() -> std::io::Result<Stop> {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let stop = Stop::default();
+        for signal in [SIGINT, SIGTERM] {
+            // The order matters: the shutdown checks the flag before this signal sets it.
+            signal_hook::flag::register_conditional_shutdown(
+                signal,
+                128 + signal,
+                Arc::clone(&stop.requested),
+            )?;
+            // And the number is stored before the flag, so a raised flag always has one.
+            let number = usize::try_from(signal).unwrap_or_default();
+            signal_hook::flag::register_usize(signal, Arc::clone(&stop.signal), number)?;
+            signal_hook::flag::register(signal, Arc::clone(&stop.requested))?;
+        }
+        Ok(stop)
+    }
+
+    /// The signal number that asked to stop, if any.
+    pub fn requested(&self) -> Option<i32> {
+        let signal = self.signal.load(Ordering::Relaxed);
+        self.requested
+            .load(Ordering::Relaxed)
+            .then(|| i32::try_from(signal).unwrap_or_default())
+    }
+}
+
+/// One image, traced, and whether it was written.
+pub struct Rendered<'a> {
+    pub job: &'a Job,
+    /// The frame's scene, with the command line's overrides.
+    pub scene: &'a Scene,
+    pub stats: RenderStats,
+    pub written: Result<(), Error>,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Summary {
+    /// Images traced and written.
+    pub finished: usize,
+    /// Images traced but not written.
+    pub failed: usize,
+    pub rays: RayCounts,
+    /// Wall-clock time of the whole run.
+    pub elapsed: Duration,
+}
+
+impl Summary {
+    fn add(mut self, other: Summary) -> Summary {
+        self.finished += other.finished;
+        self.failed += other.failed;
+        self.rays = self.rays + other.rays;
+        self
+    }
+
+    pub fn images_per_second(&self) -> f64 {
+        self.finished as f64 / self.elapsed.as_secs_f64().max(1e-9)
+    }
+
+    pub fn mrays_per_second(&self) -> f64 {
+        self.rays.total() as f64 / self.elapsed.as_secs_f64().max(1e-9) / 1e6
+    }
+}
+
+/// Renders and writes `jobs` on the current rayon pool, calling `report` once per image as it
+/// is written (from any worker), until done or `stop` is requested.
+pub fn run(
+    inputs: &[Input],
+    jobs: &[Job],
+    settings: &Settings,
+    stop: &Stop,
+    report: &(dyn Fn(Rendered<'_>) + Sync),
+) -> Summary {
+    let start = Instant::now();
+    let failed = AtomicBool::new(false);
+    let render_one = |job: &Job| -> Summary {
+        if stop.requested().is_some() || failed.load(Ordering::Relaxed) {
+            return Summary::default();
+        }
+        let animation = &inputs[job.input].animation;
+        let scene = animation
+            .scene_at(job.frame)
+            .with_overrides(&settings.overrides);
+        let (image, stats) = render::render(&scene, settings.backend);
+        // Written to a temporary file renamed into place: no partial image under its name.
+        let written = film::write_image(&image.to_rgb8(), &job.path);
+        let ok = written.is_ok();
+        if !ok && !settings.keep_going {
+            failed.store(true, Ordering::Relaxed);
+        }
+        report(Rendered {
+            job,
+            scene: &scene,
+            stats,
+            written,
+        });
+        Summary {
+            finished: usize::from(ok),
+            failed: usize::from(!ok),
+            rays: stats.rays,
+            elapsed: Duration::ZERO,
+        }
+    };
+    let small: Vec<bool> = inputs
+        .iter()
+        .map(|input| {
+            let scene = input.animation.scene().clone();
+            scene.with_overrides(&settings.overrides).pixel_count() < SMALL_IMAGE_PIXELS
+        })
+        .collect();
+    let (small_jobs, large_jobs): (Vec<&Job>, Vec<&Job>) =
+        jobs.iter().partition(|job| small[job.input]);
+    // Small images side by side; the driver's own row loop nested inside is cheap, since
+    // rayon runs it on the worker that started it unless another one is idle.
+    let side_by_side = small_jobs
+        .par_iter()
+        .map(|job| render_one(job))
+        .reduce(Summary::default, Summary::add);
+    // Large images one after another, each over all workers.
+    let one_by_one = large_jobs
+        .iter()
+        .map(|job| render_one(job))
+        .fold(Summary::default(), Summary::add);
+    Summary {
+        elapsed: start.elapsed(),
+        ..side_by_side.add(one_by_one)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::parse_animation;
+
+    fn input(name: &str, frames: u32) -> Input {
+        let source = format!("[render]\nwidth = 8\nheight = 6\n[animation]\nframes = {frames}\n");
+        Input {
+            name: format!("{name}.toml"),
+            stem: name.to_owned(),
+            animation: parse_animation(&source, name).unwrap(),
+        }
+    }
+
+    fn paths(jobs: &[Job]) -> Vec<String> {
+        jobs.iter()
+            .map(|job| job.path.display().to_string())
+            .collect()
+    }
+
+    #[test]
+    fn a_batch_is_scene_by_scene_then_frame_by_frame() {
+        let pattern = OutputPattern::parse("{scene}-{frame}.png").unwrap();
+        let jobs = plan(&[input("a", 3), input("b", 2)], None, &pattern).unwrap();
+        assert_eq!(
+            paths(&jobs),
+            ["a-0.png", "a-1.png", "a-2.png", "b-0.png", "b-1.png"]
+        );
+        let spec = FrameSpec::parse("1").unwrap();
+        let jobs = plan(&[input("a", 3), input("b", 2)], Some(&spec), &pattern).unwrap();
+        assert_eq!(paths(&jobs), ["a-1.png", "b-1.png"]);
+    }
+
+    #[test]
+    fn colliding_or_out_of_range_batches_are_refused() {
+        let refused = |inputs: &[Input], frames: Option<&str>, pattern: &str| {
+            let spec = frames.map(|spec| FrameSpec::parse(spec).unwrap());
+            let pattern = OutputPattern::parse(pattern).unwrap();
+            plan(inputs, spec.as_ref(), &pattern).unwrap_err()
+        };
+        let two = [input("a", 1), input("b", 1)];
+        assert!(refused(&two, None, "x.png").contains("{scene}"));
+        assert!(refused(&[input("a", 2)], None, "{scene}.png").contains("{frame}"));
+        assert!(refused(&[input("a", 2)], Some("2"), "{frame}.png").contains("frames 0 to 1"));
+        assert!(refused(&[input("a", 1)], Some("1"), "x.png").contains("only frame 0"));
+        let twins = [input("a", 1), input("a", 1)];
+        assert!(refused(&twins, None, "{scene}.png").contains("both be written to a.png"));
+        let pattern = OutputPattern::parse("x.png").unwrap();
+        assert!(plan(
+            &[input("a", 2)],
+            Some(&FrameSpec::parse("1").unwrap()),
+            &pattern
+        )
+        .is_ok());
+    }
+}
