@@ -422,7 +422,10 @@ impl<'a> Reporter<'a> {
         } = rendered;
         if let Err(error) = written {
             let message = format!("{error}");
-            self.println(&format!("raypack: {message}"));
+            // A single image's failure is the command's own error, printed once by main.
+            if !self.single {
+                self.println(&format!("raypack: {message}"));
+            }
             self.failures
                 .lock()
                 .unwrap_or_else(|poisoned| poisoned.into_inner())
