@@ -21,6 +21,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod batch;
 pub mod bench;
 pub mod error;
 pub mod film;

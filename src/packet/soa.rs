@@ -82,8 +82,7 @@ impl Spheres8 {
                     radius_squared: sphere.radius * sphere.radius,
                     center_f64,
                     radius_squared_f64,
-                    camera_offset: offset_c8(camera, center_f64, radius_squared_f64).to_array()
-                        [0],
+                    camera_offset: offset_c8(camera, center_f64, radius_squared_f64).to_array()[0],
                 }
             })
             .collect();
