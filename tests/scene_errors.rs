@@ -837,12 +837,18 @@ fn every_book_scene_loads() {
             .is_some_and(|extension| extension == "toml")
         {
             let scene = load_scene(&path).unwrap_or_else(|error| panic!("{error}"));
-            assert_eq!(scene.spheres.len(), 4, "{}", path.display());
+            // Three spheres and the floor; chapter 2's own figure has no floor.
+            let expected = if path.ends_with("raytracer-01-noground.toml") {
+                3
+            } else {
+                4
+            };
+            assert_eq!(scene.spheres.len(), expected, "{}", path.display());
             assert!(!scene.lights.is_empty(), "{}", path.display());
             count += 1;
         }
     }
-    assert_eq!(count, 8);
+    assert_eq!(count, 9);
 }
 
 #[test]
