@@ -29,5 +29,6 @@ pub mod packet;
 pub mod render;
 pub mod scalar;
 pub mod scene;
+pub mod stop;
 
 pub use error::{Error, Result, SceneError};

@@ -4,7 +4,7 @@ use std::collections::BTreeSet;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -672,9 +672,6 @@ fn diff_command(args: DiffArgs) -> Result<(), Failure> {
     }
 }
 
-/// Raised by Ctrl-C; the benchmark checks it between runs.
-static STOP: AtomicBool = AtomicBool::new(false);
-
 fn bench_command(args: BenchArgs) -> Result<(), Failure> {
     let (scene, name) = match args.scene.as_deref() {
         Some(path) => (scene::load_scene(path)?, path.display().to_string()),
@@ -713,22 +710,13 @@ fn bench_command(args: BenchArgs) -> Result<(), Failure> {
     let estimate = plan.estimate()?;
     plan.check_budget(estimate).map_err(usage)?;
 
-    ctrlc::set_handler(|| {
-        if STOP.swap(true, Ordering::Relaxed) {
-            // A second Ctrl-C: the user does not want to wait for the current run.
-            std::process::exit(130);
-        }
-        eprintln!(
-            "\nraypack bench: interrupted; finishing the current run (Ctrl-C again to quit now)"
-        );
-    })
-    .map_err(|e| anyhow::anyhow!("cannot install the Ctrl-C handler: {e}"))?;
+    let stop = Stop::on_signals().map_err(|e| anyhow::anyhow!("cannot handle signals: {e}"))?;
     eprintln!(
-        "raypack bench: about {:.0} s estimated; Ctrl-C stops and prints what finished",
+        "raypack bench: about {:.0} s estimated; Ctrl-C finishes the current run and prints what finished",
         estimate.ceil()
     );
     let mut progress = Progress::new(plan.steps(), std::io::stderr().is_terminal());
-    let report = plan.run(estimate, &STOP, &mut progress)?;
+    let report = plan.run(estimate, stop.flag(), &mut progress)?;
 
     print!("{}", bench::report::render(&report));
     if let Some(path) = &args.json {
@@ -742,9 +730,9 @@ fn bench_command(args: BenchArgs) -> Result<(), Failure> {
         std::fs::write(path, svg).map_err(|e| raypack::Error::io(path, e))?;
         eprintln!("raypack bench: wrote {}", path.display());
     }
-    if report.interrupted {
+    if let Some(signal) = stop.requested() {
         return Err(Failure {
-            code: 130,
+            code: u8::try_from(128 + signal).unwrap_or(1),
             error: anyhow::anyhow!(
                 "interrupted; the figures above are those of the runs that finished"
             ),

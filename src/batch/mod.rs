@@ -16,10 +16,11 @@ pub use frames::FrameSpec;
 pub use pattern::OutputPattern;
 pub use shard::Shard;
 
+pub use crate::stop::Stop;
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -122,44 +123,6 @@ pub struct Settings {
     pub overrides: RenderOverrides,
     /// Go on after an image fails to be written (otherwise no new image is started).
     pub keep_going: bool,
-}
-
-/// A request to stop a batch, shared with the signal handlers: no new image is started once it
-/// is set; the images being traced are finished and written.
-#[derive(Debug, Clone, Default)]
-pub struct Stop {
-    signal: Arc<AtomicUsize>,
-    requested: Arc<AtomicBool>,
-}
-
-impl Stop {
-    /// A stop that SIGINT or SIGTERM requests. A second signal ends the process at once (exit
-    /// status 128 + the signal number), for a batch whose current images take too long.
-    pub fn on_signals() -> std::io::Result<Stop> {
-        use signal_hook::consts::{SIGINT, SIGTERM};
-        let stop = Stop::default();
-        for signal in [SIGINT, SIGTERM] {
-            // The order matters: the shutdown checks the flag before this signal sets it.
-            signal_hook::flag::register_conditional_shutdown(
-                signal,
-                128 + signal,
-                Arc::clone(&stop.requested),
-            )?;
-            // And the number is stored before the flag, so a raised flag always has one.
-            let number = usize::try_from(signal).unwrap_or_default();
-            signal_hook::flag::register_usize(signal, Arc::clone(&stop.signal), number)?;
-            signal_hook::flag::register(signal, Arc::clone(&stop.requested))?;
-        }
-        Ok(stop)
-    }
-
-    /// The signal number that asked to stop, if any.
-    pub fn requested(&self) -> Option<i32> {
-        let signal = self.signal.load(Ordering::Relaxed);
-        self.requested
-            .load(Ordering::Relaxed)
-            .then(|| i32::try_from(signal).unwrap_or_default())
-    }
 }
 
 /// One image, traced, and whether it was written.
