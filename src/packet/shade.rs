@@ -105,27 +105,20 @@ pub fn pow8(x: F32x8, n: F32x8) -> F32x8 {
 
     let s = (mantissa - splat(1.0)) / (mantissa + splat(1.0));
     let s2 = s * s;
-    let series = (((s2 * splat(1.0 / 9.0) + splat(1.0 / 7.0)) * s2 + splat(1.0 / 5.0)) * s2
-        + splat(1.0 / 3.0))
-        * s2
-        + splat(1.0);
+    let s4 = s2 * s2;
+    let series = (splat(1.0) + s2 * splat(1.0 / 3.0))
+        + s4 * ((splat(1.0 / 5.0) + s2 * splat(1.0 / 7.0)) + s4 * splat(1.0 / 9.0));
     let log2_x = exponent + splat(2.0) * s * series * splat(LOG2_E);
 
     let y = (n * log2_x).min(F32x8::ZERO);
     let invisible = y.simd_lt(splat(-126.0));
     let k = y.round_ties_even();
     let z = (y - k) * splat(LN_2);
-    let exp_z = ((((((z * splat(1.0 / 5040.0) + splat(1.0 / 720.0)) * z + splat(1.0 / 120.0))
-        * z
-        + splat(1.0 / 24.0))
-        * z
-        + splat(1.0 / 6.0))
-        * z
-        + splat(0.5))
-        * z
-        + splat(1.0))
-        * z
-        + splat(1.0);
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let exp_z = ((splat(1.0) + z) + z2 * (splat(0.5) + z * splat(1.0 / 6.0)))
+        + z4 * ((splat(1.0 / 24.0) + z * splat(1.0 / 120.0))
+            + z2 * (splat(1.0 / 720.0) + z * splat(1.0 / 5040.0)));
     let scale = from_bits((k.round_int() + I32x8::splat(127)) << 23);
     invisible.select(F32x8::ZERO, scale * exp_z)
 }

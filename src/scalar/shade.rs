@@ -90,9 +90,13 @@ pub fn pow(x: f32, n: f32) -> f32 {
         exponent += 1.0;
     }
     // ln m = 2 atanh(s), s = (m - 1) / (m + 1), |s| < 0.172: five odd terms reach f32 precision.
+    // The polynomials are evaluated in Estrin's scheme, pairs first: the dependency chain is
+    // half as long as Horner's, which is what a SIMD core waits on.
     let s = (mantissa - 1.0) / (mantissa + 1.0);
     let s2 = s * s;
-    let series = (((s2 * (1.0 / 9.0) + 1.0 / 7.0) * s2 + 1.0 / 5.0) * s2 + 1.0 / 3.0) * s2 + 1.0;
+    let s4 = s2 * s2;
+    let series =
+        (1.0 + s2 * (1.0 / 3.0)) + s4 * ((1.0 / 5.0 + s2 * (1.0 / 7.0)) + s4 * (1.0 / 9.0));
     let log2_x = exponent + 2.0 * s * series * LOG2_E;
 
     // A cosine is at most 1, so y <= 0 up to rounding; below 2^-126 the term is invisible.
@@ -103,14 +107,10 @@ pub fn pow(x: f32, n: f32) -> f32 {
     // 2^y = 2^k 2^r with k integer and |r| <= 1/2; 2^r = e^(r ln 2) by its Taylor series.
     let k = y.round_ties_even();
     let z = (y - k) * LN_2;
-    let exp_z = ((((((z * (1.0 / 5040.0) + 1.0 / 720.0) * z + 1.0 / 120.0) * z + 1.0 / 24.0) * z
-        + 1.0 / 6.0)
-        * z
-        + 0.5)
-        * z
-        + 1.0)
-        * z
-        + 1.0;
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let exp_z = ((1.0 + z) + z2 * (0.5 + z * (1.0 / 6.0)))
+        + z4 * ((1.0 / 24.0 + z * (1.0 / 120.0)) + z2 * (1.0 / 720.0 + z * (1.0 / 5040.0)));
     f32::from_bits((((k as i32) + 127) as u32) << 23) * exp_z
 }
 
