@@ -25,7 +25,7 @@ use toml::Spanned;
 use super::animation::{look_at, Aim, Animation, SphereTracks, Track, MAX_FRAMES};
 use super::{
     check_depth, check_size, Camera, Light, RenderSettings, Scene, Sphere, MAX_RECURSION_DEPTH,
-    MAX_SIDE,
+    MAX_SIDE, MAX_SPHERES,
 };
 use crate::error::{Error, SceneError};
 
@@ -572,6 +572,16 @@ impl Checker<'_> {
         let camera_table = scene.camera.map(|table| table.0).unwrap_or_default();
         let camera = self.camera(&camera_table)?;
         let sphere_tables = scene.spheres.map_or_else(Vec::new, |array| array.0);
+        if let Some(table) = sphere_tables.get(MAX_SPHERES) {
+            return Err(self.error(
+                Some(table.span()),
+                Some(format!("spheres[{MAX_SPHERES}]")),
+                format!(
+                    "is one sphere too many: a scene holds at most {MAX_SPHERES} spheres, got {}",
+                    sphere_tables.len()
+                ),
+            ));
+        }
         let names = self.sphere_names(&sphere_tables)?;
         let spheres = sphere_tables
             .iter()

@@ -20,6 +20,9 @@ use glam::Vec3;
 /// dozen bounces a mirror adds less than one 8-bit level, and the cap keeps the recursive
 /// scalar reference far from the stack limit.
 pub const MAX_RECURSION_DEPTH: u32 = 64;
+/// The most spheres a scene may hold. Every ray is tested against every sphere, so past this a
+/// frame takes hours; and the packet backend carries sphere indices in f32 lanes, exact to 2^24.
+pub const MAX_SPHERES: usize = 1 << 20;
 /// The largest width or height.
 pub const MAX_SIDE: u32 = 32_768;
 /// The largest pixel count: 2^28 pixels, a 3 GiB f32 framebuffer.
