@@ -1,0 +1,81 @@
+//! The subcommands, each with its clap arguments, and what render and bench share: the scene
+//! source, the size and depth overrides, output folder checks and signal handling.
+
+pub mod bench;
+pub mod check;
+pub mod diff;
+pub mod render;
+
+use std::path::Path;
+
+use raypack::batch::{Input, Stop};
+use raypack::scene::{self, Animation, RenderOverrides, Scene};
+
+use crate::{usage, Failure};
+
+/// The flags that replace a scene's render settings, for render and bench alike.
+#[derive(clap::Args)]
+pub struct OverrideArgs {
+    /// Image width in pixels, replacing the scene's.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(scene::MAX_SIDE)))]
+    width: Option<u32>,
+    /// Image height in pixels, replacing the scene's.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(scene::MAX_SIDE)))]
+    height: Option<u32>,
+    /// Reflection depth, replacing the scene's recursion_depth.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=i64::from(scene::MAX_RECURSION_DEPTH)))]
+    depth: Option<u32>,
+}
+
+impl OverrideArgs {
+    /// The overrides, checked against each scene: clap bounds every flag alone, but the final
+    /// size also takes the side that a scene keeps.
+    pub fn validated<'a>(
+        &self,
+        scenes: impl IntoIterator<Item = &'a Scene>,
+    ) -> Result<RenderOverrides, Failure> {
+        let overrides = RenderOverrides {
+            width: self.width,
+            height: self.height,
+            recursion_depth: self.depth,
+        };
+        for scene in scenes {
+            overrides.validate(scene).map_err(usage)?;
+        }
+        Ok(overrides)
+    }
+}
+
+/// The scene rendered when none is given: the built-in copy of scenes/book/raytracer-05.toml.
+pub fn built_in() -> Input {
+    Input {
+        name: "<built-in raytracer-05>".to_owned(),
+        stem: "raytracer-05".to_owned(),
+        animation: Animation::still(scene::book::reflections()),
+    }
+}
+
+/// A scene file, named by its path; its stem is the `{scene}` of output patterns.
+pub fn load_file(path: &Path) -> Result<Input, raypack::Error> {
+    Ok(Input {
+        name: path.display().to_string(),
+        stem: path
+            .file_stem()
+            .map_or_else(String::new, |stem| stem.to_string_lossy().into_owned()),
+        animation: scene::load_animation(path)?,
+    })
+}
+
+/// Refuses an output folder that does not exist before any time is spent tracing.
+pub fn check_output_folder(folder: &Path) -> Result<(), Failure> {
+    if folder.as_os_str().is_empty() || folder.is_dir() {
+        Ok(())
+    } else {
+        Err(anyhow::anyhow!("the output folder {} does not exist", folder.display()).into())
+    }
+}
+
+/// A stop that SIGINT and SIGTERM request, for work that keeps what finished.
+pub fn stop_on_signals() -> Result<Stop, Failure> {
+    Stop::on_signals().map_err(|e| anyhow::anyhow!("cannot handle signals: {e}").into())
+}
