@@ -207,9 +207,10 @@ fn sigint_stops_the_batch_with_only_whole_images_written() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // Wait until the batch is under way, then interrupt it.
+    // Wait until the batch is under way, then interrupt it. Only names are listed meanwhile:
+    // a temporary file seen now may be renamed before it could be read.
     let start = Instant::now();
-    while files(&out).len() < 5 {
+    while std::fs::read_dir(&out).unwrap().count() < 5 {
         assert!(
             start.elapsed() < Duration::from_secs(60),
             "no image written"
