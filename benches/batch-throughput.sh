@@ -2,7 +2,7 @@
 # Batch throughput: 64 frames of 160x120 (scenes/animation/orbit.toml) in one process, on one
 # thread and on every core, alternated ROUNDS times; prints the best images/s of each and their
 # ratio. Best-of-N, because a shared machine only ever slows a run down.
-#   usage: scripts/batch-throughput.sh [raypack binary] [rounds]
+#   usage: benches/batch-throughput.sh [raypack binary] [rounds]
 set -eu
 raypack=${1:-target/release/raypack}
 rounds=${2:-10}
