@@ -10,7 +10,7 @@
 use glam::{Mat3, Vec3};
 use raypack::film::Framebuffer;
 use raypack::packet::intersect::{closest_intersection8, occluded8};
-use raypack::packet::lanes::{count, first_lanes, F32x8, Vec3x8};
+use raypack::packet::lanes::{count, first_lanes};
 use raypack::packet::soa::Spheres8;
 use raypack::packet::trace::Level8;
 use raypack::packet::{trace_ray8, Ray8};
@@ -156,14 +156,7 @@ fn trace_one(backend: Backend, scene: &Scene, ray: Ray, depth: u32) -> (Vec3, Ra
                 active: first_lanes(1),
                 ..Ray8::from([ray; 8])
             };
-            let mut levels = vec![
-                Level8 {
-                    color: Vec3x8::ZERO,
-                    reflective: F32x8::ZERO,
-                    bounced: F32x8::ZERO,
-                };
-                depth as usize + 1
-            ];
+            let mut levels = Level8::scratch(depth);
             let spheres = Spheres8::new(scene);
             trace_ray8(scene, &spheres, packet, depth, &mut levels, &mut counts).to_array()[0]
         }

@@ -25,8 +25,21 @@ pub struct Level8 {
     pub bounced: Mask8,
 }
 
+impl Level8 {
+    /// Scratch space for `trace_ray8` at reflection depth `depth`: one level per bounce and one
+    /// for the primary hit. Allocated once per row, not per packet.
+    pub fn scratch(depth: u32) -> Vec<Level8> {
+        let empty = Level8 {
+            color: Vec3x8::ZERO,
+            reflective: F32x8::ZERO,
+            bounced: F32x8::ZERO,
+        };
+        vec![empty; depth as usize + 1]
+    }
+}
+
 /// The colour seen along each active lane of `ray`, with up to `depth` reflection bounces.
-/// `levels` is scratch space for at least `depth + 1` levels, reused from packet to packet.
+/// `levels` is [`Level8::scratch`] for at least `depth`, reused from packet to packet.
 pub fn trace_ray8(
     scene: &Scene,
     spheres: &Spheres8,
@@ -132,14 +145,7 @@ impl<'a> PacketBackend<'a> {
     pub fn trace_row(&self, row: u32, out: &mut [Vec3]) -> RayCounts {
         let mut counts = RayCounts::default();
         let depth = self.scene.render.recursion_depth;
-        let mut levels = vec![
-            Level8 {
-                color: Vec3x8::ZERO,
-                reflective: F32x8::ZERO,
-                bounced: F32x8::ZERO,
-            };
-            depth as usize + 1
-        ];
+        let mut levels = Level8::scratch(depth);
         for (packet, pixels) in (0u32..).zip(out.chunks_mut(LANES)) {
             // Lanes past the right edge trace real (off-image) directions, masked out.
             let active = first_lanes(pixels.len());
