@@ -80,6 +80,10 @@ fn drive(
     (film, RenderStats { rays, elapsed })
 }
 
+/// The most worker threads a pool may have: far more than any machine's cores, and few enough
+/// that asking for a silly number fails as a usage error rather than by exhausting the system.
+pub const MAX_THREADS: usize = 1024;
+
 /// Runs `work` on a rayon pool of `threads` threads (0 = one per core).
 pub fn with_threads<T: Send>(threads: usize, work: impl FnOnce() -> T + Send) -> crate::Result<T> {
     let pool = rayon::ThreadPoolBuilder::new()

@@ -149,6 +149,7 @@ fn usage_errors_exit_2() {
         &["render", "--depth", "65"],
         &["render", "--backend", "gpu"],
         &["render", "--width", "32768", "--height", "32768"],
+        &["render", "--threads", "1025"],
         &["frobnicate"],
         &["check"],
     ] {

@@ -28,7 +28,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::render::{self, Backend, RayCounts};
+use crate::render::{self, Backend, RayCounts, MAX_THREADS};
 use crate::scene::{RenderOverrides, Scene};
 use progress::Progress;
 use replay::Replay;
@@ -58,10 +58,10 @@ pub fn parse_threads(list: &str) -> Result<Vec<usize>, String> {
         let count = item
             .parse::<usize>()
             .ok()
-            .filter(|&n| n >= 1)
+            .filter(|n| (1..=MAX_THREADS).contains(n))
             .ok_or_else(|| {
                 format!(
-                    "--threads {list:?}: {item:?} is not a thread count (a whole number, at least 1)"
+                    "--threads {list:?}: {item:?} is not a thread count (a whole number from 1 to {MAX_THREADS})"
                 )
             })?;
         if threads.contains(&count) {

@@ -42,7 +42,7 @@ pub struct RenderArgs {
     #[command(flatten)]
     overrides: OverrideArgs,
     /// Worker threads; 0 = one per core.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = thread_count_arg)]
     threads: usize,
     /// Tracing backend.
     #[arg(long, value_enum, default_value_t = BackendArg::Packet)]
@@ -393,4 +393,17 @@ fn stats_json(
         "rays_reflection": stats.rays.reflection,
         "mrays_per_s": stats.mrays_per_second(),
     })
+}
+
+/// `--threads`: 0 (one per core) up to the driver's limit.
+fn thread_count_arg(text: &str) -> Result<usize, String> {
+    text.parse::<usize>()
+        .ok()
+        .filter(|&n| n <= render::MAX_THREADS)
+        .ok_or_else(|| {
+            format!(
+                "{text:?} is not a thread count: a whole number from 0 (one per core) to {}",
+                render::MAX_THREADS
+            )
+        })
 }
