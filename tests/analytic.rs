@@ -12,7 +12,7 @@ use raypack::film::Framebuffer;
 use raypack::packet::intersect::{closest_intersection8, occluded8};
 use raypack::packet::lanes::{count, first_lanes};
 use raypack::packet::soa::Spheres8;
-use raypack::packet::trace::Level8;
+use raypack::packet::trace::Scratch8;
 use raypack::packet::{trace_ray8, Ray8};
 use raypack::render::{render, Backend, RayCounts, RenderStats};
 use raypack::scalar::intersect::{
@@ -156,9 +156,9 @@ fn trace_one(backend: Backend, scene: &Scene, ray: Ray, depth: u32) -> (Vec3, Ra
                 active: first_lanes(1),
                 ..Ray8::from([ray; 8])
             };
-            let mut levels = Level8::scratch(depth);
+            let mut scratch = Scratch8::new(depth, scene.lights.len());
             let spheres = Spheres8::new(scene);
-            trace_ray8(scene, &spheres, packet, depth, &mut levels, &mut counts).to_array()[0]
+            trace_ray8(scene, &spheres, packet, depth, &mut scratch, &mut counts).to_array()[0]
         }
     };
     (color, counts)
@@ -191,6 +191,7 @@ fn occlusions(ray: Ray, spheres: &[Sphere]) -> [(Backend, bool); 2] {
     let blocked = count(occluded8(
         &Ray8::from([ray; 8]),
         &Spheres8::new(&spheres_only(spheres)),
+        &mut 0,
     ));
     assert!(
         blocked == 0 || blocked == 8,

@@ -297,7 +297,10 @@ fn check_packet(
         ..Ray8::from(rays)
     };
     let hits = closest_intersection8(&packet, spheres);
-    let blocked = occluded8(&packet, spheres).to_bitmask();
+    // Any sphere may be tried first (the shadow test's blocker hint): the answer must not
+    // depend on it. The label's length varies the choice from packet to packet.
+    let mut first = label.len() % spheres.len().max(1);
+    let blocked = occluded8(&packet, spheres, &mut first).to_bitmask();
     for (lane, &ray) in rays.iter().enumerate() {
         assert_eq!(
             ray_bits(&packet.lane(lane)),

@@ -205,10 +205,12 @@ pub fn scalar_hits(kind: Kind, rays: &[Ray], spheres: &[Sphere]) -> u64 {
 
 /// The same count through the packet kernels, over [`packets`] of the rays.
 pub fn packet_hits(kind: Kind, packets: &[Ray8], spheres: &Spheres8) -> u64 {
+    // The recording interleaves the lights' shadow rays, so one blocker hint serves them all.
+    let mut last_blocker = 0;
     let hits = match kind {
         Kind::Shadow => packets
             .iter()
-            .map(|ray| count(occluded8(black_box(ray), spheres) & ray.active))
+            .map(|ray| count(occluded8(black_box(ray), spheres, &mut last_blocker) & ray.active))
             .sum(),
         Kind::Primary | Kind::Reflection => packets
             .iter()

@@ -73,16 +73,28 @@ pub fn closest_intersection8(ray: &Ray8, spheres: &Spheres8) -> Hit8 {
 }
 
 /// The active lanes whose ray is blocked within `(t_min, t_max)`: the shadow test. Stops as
-/// soon as every active lane is blocked.
-pub fn occluded8(ray: &Ray8, spheres: &Spheres8) -> Mask8 {
+/// soon as every active lane is blocked. Sphere `*first` is tried first, and `*first` is left
+/// at the last sphere that blocked a lane: neighbouring packets tend to share their blocker, so
+/// trying it first lets a fully shadowed packet stop after one test.
+pub fn occluded8(ray: &Ray8, spheres: &Spheres8, first: &mut usize) -> Mask8 {
     let a = direction_scale8(ray.direction);
     let mut blocked = none();
-    for (index, sphere) in spheres.constants.iter().enumerate() {
+    let hint = (*first < spheres.len()).then_some(*first);
+    let order = hint
+        .into_iter()
+        .chain((0..spheres.len()).filter(|&i| Some(i) != hint));
+    for index in order {
+        let sphere = &spheres.constants[index];
         let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, a, sphere, index) else {
             continue;
         };
+        let mut blocks = none();
         for t in [t1, t2] {
-            blocked |= hit & ray.t_min.simd_lt(t) & t.simd_lt(ray.t_max);
+            blocks |= hit & ray.t_min.simd_lt(t) & t.simd_lt(ray.t_max);
+        }
+        if blocks.any() {
+            blocked |= blocks;
+            *first = index;
         }
         if !(ray.active & !blocked).any() {
             break;

@@ -8,8 +8,9 @@ use super::soa::Spheres8;
 use crate::scene::{Light, Scene};
 
 /// The light intensity arriving at each lane's `point`, for the lanes in `lit`.
-/// `specular` is each lane's sphere's Phong exponent, negative for matte; `shadow_rays` counts
-/// one shadow ray per lane in `lit` and non-ambient light.
+/// `specular` is each lane's sphere's Phong exponent, negative for matte; `last_blocker` holds,
+/// per light, the sphere to try first in its shadow test; `shadow_rays` counts one shadow ray
+/// per lane in `lit` and non-ambient light.
 #[allow(clippy::too_many_arguments)]
 pub fn compute_lighting8(
     scene: &Scene,
@@ -20,13 +21,14 @@ pub fn compute_lighting8(
     specular: F32x8,
     origin_sphere: F32x8,
     lit: Mask8,
+    last_blocker: &mut [usize],
     shadow_rays: &mut u64,
 ) -> F32x8 {
     let has_specular = specular.simd_ge(F32x8::ZERO);
     let mut intensity = F32x8::ZERO;
     let length_n = normal.length();
     let length_v = view.length();
-    for light in &scene.lights {
+    for (light, last_blocker) in scene.lights.iter().zip(last_blocker) {
         let (light_intensity, vec_l, t_max) = match *light {
             Light::Ambient { intensity: ambient } => {
                 intensity += F32x8::splat(ambient);
@@ -59,7 +61,7 @@ pub fn compute_lighting8(
                 active: lit,
                 from_camera: false,
             };
-            unblocked = lit & !occluded8(&shadow_ray, spheres);
+            unblocked = lit & !occluded8(&shadow_ray, spheres, last_blocker);
             if !unblocked.any() {
                 continue;
             }

@@ -25,29 +25,44 @@ pub struct Level8 {
     pub bounced: Mask8,
 }
 
-impl Level8 {
-    /// Scratch space for `trace_ray8` at reflection depth `depth`: one level per bounce and one
-    /// for the primary hit. Allocated once per row, not per packet.
-    pub fn scratch(depth: u32) -> Vec<Level8> {
+/// What `trace_ray8` keeps from packet to packet, allocated once per row.
+#[derive(Debug, Clone)]
+pub struct Scratch8 {
+    /// One level per bounce, and one for the primary hit.
+    pub levels: Vec<Level8>,
+    /// Per light, the sphere that last blocked one of its shadow rays (see `occluded8`).
+    pub last_blocker: Vec<usize>,
+}
+
+impl Scratch8 {
+    /// Scratch for reflection depths up to `depth`, in a scene with `lights` lights.
+    pub fn new(depth: u32, lights: usize) -> Scratch8 {
         let empty = Level8 {
             color: Vec3x8::ZERO,
             reflective: F32x8::ZERO,
             bounced: F32x8::ZERO,
         };
-        vec![empty; depth as usize + 1]
+        Scratch8 {
+            levels: vec![empty; depth as usize + 1],
+            last_blocker: vec![0; lights],
+        }
     }
 }
 
 /// The colour seen along each active lane of `ray`, with up to `depth` reflection bounces.
-/// `levels` is [`Level8::scratch`] for at least `depth`, reused from packet to packet.
+/// `scratch` is a [`Scratch8`] for at least `depth` and the scene's lights.
 pub fn trace_ray8(
     scene: &Scene,
     spheres: &Spheres8,
     ray: Ray8,
     depth: u32,
-    levels: &mut [Level8],
+    scratch: &mut Scratch8,
     counts: &mut RayCounts,
 ) -> Vec3x8 {
+    let Scratch8 {
+        levels,
+        last_blocker,
+    } = scratch;
     let background = Vec3x8::splat(scene.render.background);
     let epsilon = F32x8::splat(scene.render.epsilon);
     let mut ray = ray;
@@ -79,6 +94,7 @@ pub fn trace_ray8(
                 surface.specular,
                 origin_sphere,
                 hit_mask,
+                last_blocker,
                 &mut counts.shadow,
             );
             let local_color = surface.color * lighting;
@@ -145,7 +161,7 @@ impl<'a> PacketBackend<'a> {
     pub fn trace_row(&self, row: u32, out: &mut [Vec3]) -> RayCounts {
         let mut counts = RayCounts::default();
         let depth = self.scene.render.recursion_depth;
-        let mut levels = Level8::scratch(depth);
+        let mut scratch = Scratch8::new(depth, self.scene.lights.len());
         for (packet, pixels) in (0u32..).zip(out.chunks_mut(LANES)) {
             // Lanes past the right edge trace real (off-image) directions, masked out.
             let active = first_lanes(pixels.len());
@@ -162,7 +178,7 @@ impl<'a> PacketBackend<'a> {
                 &self.spheres,
                 primary,
                 depth,
-                &mut levels,
+                &mut scratch,
                 &mut counts,
             );
             for (pixel, color) in pixels.iter_mut().zip(colors.to_array()) {
