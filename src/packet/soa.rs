@@ -46,7 +46,11 @@ impl Surface8 {
     /// The record of each lane's sphere: `surfaces[indices[lane]]`.
     #[inline(always)]
     pub fn gather(surfaces: &[[f32; LANES]], indices: &[usize; LANES]) -> Surface8 {
-        let records = indices.map(|index| F32x8::new(surfaces[index]));
+        // A plain loop: `array::map` is not always inlined in this hot path.
+        let mut records = [F32x8::ZERO; LANES];
+        for (record, &index) in records.iter_mut().zip(indices) {
+            *record = F32x8::new(surfaces[index]);
+        }
         let [cx, cy, cz, r, g, b, specular, reflective] = F32x8::transpose(records);
         Surface8 {
             center: Vec3x8 {
