@@ -14,7 +14,6 @@ use std::hint::black_box;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use glam::Vec3;
 use serde::Serialize;
 
 use super::progress::Progress;
@@ -25,7 +24,7 @@ use crate::packet::soa::Spheres8;
 use crate::packet::Ray8;
 use crate::scalar::intersect::{closest_intersection, occluded};
 use crate::scalar::shade::reflect_ray;
-use crate::scalar::trace::secondary_origin;
+use crate::scalar::trace::{secondary_origin, Surface};
 use crate::scalar::Ray;
 use crate::scene::{Light, Scene, Sphere, Viewport};
 
@@ -75,24 +74,17 @@ impl Recording {
     }
 }
 
-/// Where a ray hit, with what shading and bouncing need (computed as `scalar::trace_ray` does,
-/// so the recorded rays are the ones the renderer traces, bit for bit).
-struct Surface {
-    point: Vec3,
-    normal: Vec3,
-    view: Vec3,
+/// Where a ray hit, with what shading and bouncing need (`scalar::trace::Surface`, as the
+/// renderer computes it, so the recorded rays are the ones it traces, bit for bit).
+struct Hit {
+    surface: Surface,
     sphere: u32,
 }
 
-fn surface(ray: &Ray, spheres: &[Sphere]) -> Option<Surface> {
+fn surface(ray: &Ray, spheres: &[Sphere]) -> Option<Hit> {
     let hit = closest_intersection(ray, spheres)?;
-    let center = spheres[hit.sphere as usize].center;
-    let point = ray.origin + ray.direction * hit.t;
-    let normal = point - center;
-    Some(Surface {
-        point,
-        normal: normal * (1.0 / normal.length()),
-        view: -ray.direction,
+    Some(Hit {
+        surface: Surface::of(ray, hit.t, &spheres[hit.sphere as usize]),
         sphere: hit.sphere,
     })
 }
@@ -136,8 +128,8 @@ pub fn record(scene: &Scene) -> Recording {
                         hits.iter()
                             .filter(|hit| scene.spheres[hit.sphere as usize].reflective > 0.0)
                             .map(|hit| Ray {
-                                origin: hit.point,
-                                direction: reflect_ray(hit.view, hit.normal),
+                                origin: hit.surface.point,
+                                direction: reflect_ray(hit.surface.view, hit.surface.normal),
                                 t_min: render.epsilon,
                                 t_max: f32::INFINITY,
                                 origin_sphere: secondary_origin(scene, hit.sphere),
@@ -155,14 +147,15 @@ pub fn record(scene: &Scene) -> Recording {
 }
 
 /// The shadow ray from `hit` towards `light`; none for ambient light, which casts no shadow.
-fn shadow_ray(scene: &Scene, hit: &Surface, light: &Light) -> Option<Ray> {
+fn shadow_ray(scene: &Scene, hit: &Hit, light: &Light) -> Option<Ray> {
+    let point = hit.surface.point;
     let (direction, t_max) = match *light {
         Light::Ambient { .. } => return None,
-        Light::Point { position, .. } => (position - hit.point, 1.0),
+        Light::Point { position, .. } => (position - point, 1.0),
         Light::Directional { direction, .. } => (direction, f32::INFINITY),
     };
     Some(Ray {
-        origin: hit.point,
+        origin: point,
         direction,
         t_min: scene.render.epsilon,
         t_max,

@@ -6,7 +6,7 @@ use super::intersect::closest_intersection;
 use super::ray::Ray;
 use super::ray::RayCounts;
 use super::shade::{compute_lighting, reflect_ray};
-use crate::scene::{Scene, Viewport};
+use crate::scene::{Scene, Sphere, Viewport};
 
 /// The colour seen along `ray`, with up to `depth` further reflection bounces.
 pub fn trace_ray(scene: &Scene, ray: &Ray, depth: u32, counts: &mut RayCounts) -> Vec3 {
@@ -15,10 +15,11 @@ pub fn trace_ray(scene: &Scene, ray: &Ray, depth: u32, counts: &mut RayCounts) -
     };
     let sphere = &scene.spheres[hit.sphere as usize];
 
-    let point = ray.origin + ray.direction * hit.t;
-    let normal = point - sphere.center;
-    let normal = normal * (1.0 / normal.length());
-    let view = -ray.direction;
+    let Surface {
+        point,
+        normal,
+        view,
+    } = Surface::of(ray, hit.t, sphere);
     let surface = secondary_origin(scene, hit.sphere);
     let lighting = compute_lighting(
         scene,
@@ -45,6 +46,30 @@ pub fn trace_ray(scene: &Scene, ray: &Ray, depth: u32, counts: &mut RayCounts) -
     };
     let reflected_color = trace_ray(scene, &reflected_ray, depth - 1, counts);
     local_color * (1.0 - reflective) + reflected_color * reflective
+}
+
+/// Where a ray meets a sphere, and what shading and bouncing need there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Surface {
+    pub point: Vec3,
+    /// The unit normal, as the book computes it (`N / |N|` as a multiplication by `1 / |N|`).
+    pub normal: Vec3,
+    /// `-D`: towards where the ray came from.
+    pub view: Vec3,
+}
+
+impl Surface {
+    /// The surface of `sphere` at `t` along `ray`.
+    #[inline]
+    pub fn of(ray: &Ray, t: f32, sphere: &Sphere) -> Surface {
+        let point = ray.origin + ray.direction * t;
+        let normal = point - sphere.center;
+        Surface {
+            point,
+            normal: normal * (1.0 / normal.length()),
+            view: -ray.direction,
+        }
+    }
 }
 
 /// The origin-sphere hint for rays leaving a surface of sphere `sphere`.
