@@ -20,14 +20,14 @@ pub fn trace_ray(scene: &Scene, ray: &Ray, depth: u32, counts: &mut RayCounts) -
         normal,
         view,
     } = Surface::of(ray, hit.t, sphere);
-    let surface = secondary_origin(scene, hit.sphere);
+    let origin_sphere = secondary_origin(scene, hit.sphere);
     let lighting = compute_lighting(
         scene,
         point,
         normal,
         view,
         sphere.specular,
-        surface,
+        origin_sphere,
         &mut counts.shadow,
     );
     let local_color = sphere.color * lighting;
@@ -42,7 +42,7 @@ pub fn trace_ray(scene: &Scene, ray: &Ray, depth: u32, counts: &mut RayCounts) -
         direction: reflect_ray(view, normal),
         t_min: scene.render.epsilon,
         t_max: f32::INFINITY,
-        origin_sphere: surface,
+        origin_sphere,
     };
     let reflected_color = trace_ray(scene, &reflected_ray, depth - 1, counts);
     local_color * (1.0 - reflective) + reflected_color * reflective
