@@ -12,7 +12,7 @@
 //!   and counts rays by kind.
 //! * [`film`] turns the f32 framebuffer into 8-bit pixels (the browser canvas's clamp and
 //!   round-half-to-even) and writes PNG or PPM atomically.
-//! * [`bench`] measures the packet backend against the scalar one: full frames at several
+//! * [`bench`](mod@bench) measures the packet backend against the scalar one: full frames at several
 //!   thread counts, trace-only replays per ray kind, sweeps with an SVG plot.
 //!
 //! Both backends compute in f32 with the same formulas in the same order, so the packet image is

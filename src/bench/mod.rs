@@ -326,7 +326,7 @@ impl Plan {
     }
 
     /// The predicted seconds of the whole benchmark: a probe of every scene at no more than
-    /// [`PROBE_PIXELS`] pixels on one thread, scaled by pixel count, divided among the threads
+    /// 128x128 pixels (`PROBE_PIXELS`) on one thread, scaled by pixel count, divided among the threads
     /// that have a core each. Rays per pixel barely depend on the resolution (the probe sees
     /// the same view, sampled more coarsely), so the scaling holds well for a guard rail.
     pub fn estimate(&self) -> crate::Result<f64> {
