@@ -153,6 +153,8 @@ fn a_tiny_benchmark_writes_every_field() {
         let rays = number(kind, "rays");
         assert!(rays > 0.0 && number(kind, "hits") <= rays);
         assert_eq!(field(kind, "hits_agree"), true);
+        let lanes = number(kind, "lanes_per_packet");
+        assert!((1.0..=8.0).contains(&lanes), "lanes per packet {lanes}");
         check_summary(field(kind, "scalar"), rays);
         check_summary(field(kind, "packet"), rays);
         assert!(number(kind, "speedup") > 0.0);

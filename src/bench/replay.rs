@@ -54,6 +54,10 @@ pub struct Recording {
     pub primary: Vec<Ray>,
     pub shadow: Vec<Ray>,
     pub reflection: Vec<Ray>,
+    /// The packets the packet backend traces for these rays, by kind (primary, shadow,
+    /// reflection): one per group of 8 pixels and bounce level that has such a ray at all, a
+    /// shadow packet per light. Rays over packets is the backend's lane occupancy.
+    pub packet_counts: [u64; 3],
 }
 
 impl Recording {
@@ -63,6 +67,12 @@ impl Recording {
             Kind::Shadow => &self.shadow,
             Kind::Reflection => &self.reflection,
         }
+    }
+
+    /// The average active lanes of the packet backend's packets of `kind`, out of 8.
+    pub fn lanes_per_packet(&self, kind: Kind) -> f64 {
+        let packets = self.packet_counts[kind as usize];
+        self.rays(kind).len() as f64 / packets.max(1) as f64
     }
 
     pub fn counts(&self) -> Rays {
@@ -112,14 +122,19 @@ pub fn record(scene: &Scene) -> Recording {
                 }),
             );
             recording.primary.extend_from_slice(&rays);
+            recording.packet_counts[Kind::Primary as usize] += 1;
             for remaining in (0..=render.recursion_depth).rev() {
                 hits.clear();
                 hits.extend(rays.iter().filter_map(|ray| surface(ray, &scene.spheres)));
                 if render.shadows {
                     for light in &scene.lights {
+                        let before = recording.shadow.len();
                         recording
                             .shadow
                             .extend(hits.iter().filter_map(|hit| shadow_ray(scene, hit, light)));
+                        if recording.shadow.len() > before {
+                            recording.packet_counts[Kind::Shadow as usize] += 1;
+                        }
                     }
                 }
                 rays.clear();
@@ -137,6 +152,9 @@ pub fn record(scene: &Scene) -> Recording {
                     );
                 }
                 recording.reflection.extend_from_slice(&rays);
+                if !rays.is_empty() {
+                    recording.packet_counts[Kind::Reflection as usize] += 1;
+                }
                 if rays.is_empty() {
                     break;
                 }
@@ -229,6 +247,8 @@ pub struct KindTiming {
     pub hits: u64,
     /// Whether the packet backend found the same number; anything else is a bug.
     pub hits_agree: bool,
+    /// The average active lanes, out of 8, of the packets a render traces for these rays.
+    pub lanes_per_packet: f64,
     pub scalar: Summary,
     pub packet: Summary,
     /// Packet Mrays/s over scalar Mrays/s (median times).
@@ -296,6 +316,7 @@ pub fn replay(
                 rays,
                 hits: hits[0],
                 hits_agree: hits[0] == hits[1],
+                lanes_per_packet: recording.lanes_per_packet(kind),
                 speedup: scalar.median_seconds / packet.median_seconds.max(1e-12),
                 scalar,
                 packet,
@@ -345,6 +366,25 @@ mod tests {
             let scalar = scalar_hits(kind, rays, &scene.spheres);
             let packet = packet_hits(kind, &packets(kind, rays), &spheres);
             assert_eq!(scalar, packet, "{kind:?}");
+        }
+    }
+
+    #[test]
+    fn lane_occupancy_counts_the_packets_a_render_traces() {
+        // 37 pixels a row are 5 packets (4 full, one of 5 lanes): 37 / 5 = 7.4 lanes each.
+        let scene = random_scene(2, 12, 37, 11, 3);
+        let recording = record(&scene);
+        assert_eq!(recording.packet_counts[Kind::Primary as usize], 5 * 11);
+        assert_eq!(recording.lanes_per_packet(Kind::Primary), 7.4);
+        for kind in [Kind::Shadow, Kind::Reflection] {
+            let lanes = recording.lanes_per_packet(kind);
+            assert!((1.0..=8.0).contains(&lanes), "{kind:?}: {lanes}");
+        }
+        // A packet holds at most 8 rays of a kind, and a kind with rays has a packet.
+        for kind in Kind::ALL {
+            let packets = recording.packet_counts[kind as usize] as usize;
+            assert!(recording.rays(kind).len() <= 8 * packets, "{kind:?}");
+            assert_eq!(recording.rays(kind).is_empty(), packets == 0, "{kind:?}");
         }
     }
 

@@ -21,6 +21,7 @@ pub fn render(report: &Report) -> String {
             "rays",
             "count",
             "hit",
+            "lanes/packet",
             "scalar Mrays/s",
             "packet Mrays/s",
             "speedup",
@@ -31,6 +32,7 @@ pub fn render(report: &Report) -> String {
                 kind.kind.to_string(),
                 kind.rays.to_string(),
                 percent(kind.hits, kind.rays),
+                format!("{:.2}", kind.lanes_per_packet),
                 format!("{:.2}", kind.scalar.mrays_per_s),
                 format!("{:.2}", kind.packet.mrays_per_s),
                 format!("{:.2}x", kind.speedup),
@@ -46,6 +48,7 @@ pub fn render(report: &Report) -> String {
             table.row(vec![
                 "full frame".into(),
                 scalar.rays.total.to_string(),
+                String::new(),
                 String::new(),
                 format!("{:.2}", scalar.seconds.mrays_per_s),
                 format!("{:.2}", packet.seconds.mrays_per_s),
