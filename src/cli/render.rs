@@ -3,7 +3,7 @@
 use std::collections::BTreeSet;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -235,7 +235,7 @@ struct Reporter<'a> {
     bar: Option<ProgressBar>,
     total: usize,
     done: AtomicUsize,
-    rays: Mutex<u64>,
+    rays: AtomicU64,
     start: Instant,
     failures: Mutex<Vec<String>>,
 }
@@ -264,7 +264,7 @@ impl<'a> Reporter<'a> {
             bar,
             total,
             done: AtomicUsize::new(0),
-            rays: Mutex::new(0),
+            rays: AtomicU64::new(0),
             start: Instant::now(),
             failures: Mutex::new(Vec::new()),
         }
@@ -290,14 +290,7 @@ impl<'a> Reporter<'a> {
             return;
         }
         let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
-        let rays = {
-            let mut rays = self
-                .rays
-                .lock()
-                .unwrap_or_else(|poisoned| poisoned.into_inner());
-            *rays += stats.rays.total();
-            *rays
-        };
+        let rays = self.rays.fetch_add(stats.rays.total(), Ordering::Relaxed) + stats.rays.total();
         let elapsed = self.start.elapsed().as_secs_f64().max(1e-9);
         let summary = summary_line(&job.path, scene, self.backend, self.threads, &stats);
         if self.single {

@@ -1,6 +1,6 @@
 //! Packets of 8 rays and their hits.
 
-use super::lanes::{F32x8, Mask8, Vec3x8, LANES};
+use super::lanes::{first_lanes, F32x8, Mask8, Vec3x8, LANES};
 use crate::scalar::{Hit, Ray};
 use crate::scene::{Camera, Viewport};
 
@@ -63,7 +63,7 @@ impl From<[Ray; LANES]> for Ray8 {
             t_min: F32x8::new(rays.map(|r| r.t_min)),
             t_max: F32x8::new(rays.map(|r| r.t_max)),
             origin_sphere: F32x8::new(rays.map(|r| r.origin_sphere.map_or(-1.0, |s| s as f32))),
-            active: F32x8::splat(0.0).simd_eq(F32x8::splat(0.0)),
+            active: first_lanes(LANES),
             from_camera: false,
         }
     }
