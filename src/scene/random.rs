@@ -7,7 +7,7 @@
 
 use glam::Vec3;
 
-use super::{Camera, Light, RenderSettings, Scene, Sphere};
+use super::{book, Camera, RenderSettings, Scene, Sphere};
 
 /// A small, fast, well-mixed generator (Steele, Lea and Flood's SplitMix64). Good enough to
 /// scatter spheres; not for anything that needs unpredictability.
@@ -40,17 +40,6 @@ impl SplitMix64 {
     }
 }
 
-/// The book's floor: a huge yellow mirror-ish sphere whose top is the plane `y = -1`.
-fn floor() -> Sphere {
-    Sphere {
-        center: Vec3::new(0.0, -5001.0, 0.0),
-        radius: 5000.0,
-        color: Vec3::new(255.0, 255.0, 0.0),
-        specular: Some(1000.0),
-        reflective: 0.5,
-    }
-}
-
 /// A scene of `spheres` spheres in all, the floor included (1 = the floor alone, 0 = empty),
 /// rendered at `width` x `height` with `depth` reflection bounces, from the book's default
 /// camera (at the origin, looking along +z).
@@ -60,6 +49,8 @@ fn floor() -> Sphere {
 /// how much of the image each ray kind covers stays comparable along a sweep, and what grows is
 /// the cost of testing every sphere.
 pub fn random_scene(seed: u64, spheres: usize, width: u32, height: u32, depth: u32) -> Scene {
+    // The book's floor and lights, from the built-in scene itself.
+    let book = book::reflections();
     let mut rng = SplitMix64::new(seed);
     let aspect = width as f32 / height.max(1) as f32;
     let count = spheres.saturating_sub(1);
@@ -87,7 +78,11 @@ pub fn random_scene(seed: u64, spheres: usize, width: u32, height: u32, depth: u
             reflective: if mirror { rng.range(0.2, 0.6) } else { 0.0 },
         }
     };
-    let spheres = std::iter::once(floor())
+    let floor = *book
+        .spheres
+        .last()
+        .expect("the book's scene ends with its floor");
+    let spheres = std::iter::once(floor)
         .take(spheres.min(1))
         .chain(std::iter::repeat_with(|| random_sphere(&mut rng)).take(count))
         .collect();
@@ -100,17 +95,7 @@ pub fn random_scene(seed: u64, spheres: usize, width: u32, height: u32, depth: u
         },
         camera: Camera::default(),
         spheres,
-        lights: vec![
-            Light::Ambient { intensity: 0.2 },
-            Light::Point {
-                intensity: 0.6,
-                position: Vec3::new(2.0, 1.0, 0.0),
-            },
-            Light::Directional {
-                intensity: 0.2,
-                direction: Vec3::new(1.0, 4.0, 4.0),
-            },
-        ],
+        lights: book.lights,
     }
 }
 
@@ -133,7 +118,15 @@ mod tests {
     #[test]
     fn the_count_includes_the_floor() {
         assert!(random_scene(1, 0, 8, 8, 0).spheres.is_empty());
-        assert_eq!(random_scene(1, 1, 8, 8, 0).spheres, vec![floor()]);
+        // The book's floor (its demo 05), written out.
+        let floor = Sphere {
+            center: Vec3::new(0.0, -5001.0, 0.0),
+            radius: 5000.0,
+            color: Vec3::new(255.0, 255.0, 0.0),
+            specular: Some(1000.0),
+            reflective: 0.5,
+        };
+        assert_eq!(random_scene(1, 1, 8, 8, 0).spheres, vec![floor]);
         let scene = random_scene(1, 100, 8, 8, 3);
         assert_eq!(scene.spheres.len(), 100);
         assert_eq!(scene.render.recursion_depth, 3);
