@@ -23,10 +23,10 @@ use crate::packet::lanes::{count, first_lanes, LANES};
 use crate::packet::soa::Spheres8;
 use crate::packet::Ray8;
 use crate::scalar::intersect::{closest_intersection, occluded};
-use crate::scalar::shade::reflect_ray;
+use crate::scalar::shade::{reflect_ray, shadow_ray};
 use crate::scalar::trace::{secondary_origin, Surface};
 use crate::scalar::Ray;
-use crate::scene::{Light, Scene, Sphere, Viewport};
+use crate::scene::{Scene, Sphere, Viewport};
 
 /// The kinds of ray, each with its own kernel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -129,9 +129,10 @@ pub fn record(scene: &Scene) -> Recording {
                 if render.shadows {
                     for light in &scene.lights {
                         let before = recording.shadow.len();
-                        recording
-                            .shadow
-                            .extend(hits.iter().filter_map(|hit| shadow_ray(scene, hit, light)));
+                        recording.shadow.extend(hits.iter().filter_map(|hit| {
+                            let origin_sphere = secondary_origin(scene, hit.sphere);
+                            shadow_ray(scene, hit.surface.point, light, origin_sphere)
+                        }));
                         if recording.shadow.len() > before {
                             recording.packet_counts[Kind::Shadow as usize] += 1;
                         }
@@ -162,23 +163,6 @@ pub fn record(scene: &Scene) -> Recording {
         }
     }
     recording
-}
-
-/// The shadow ray from `hit` towards `light`; none for ambient light, which casts no shadow.
-fn shadow_ray(scene: &Scene, hit: &Hit, light: &Light) -> Option<Ray> {
-    let point = hit.surface.point;
-    let (direction, t_max) = match *light {
-        Light::Ambient { .. } => return None,
-        Light::Point { position, .. } => (position - point, 1.0),
-        Light::Directional { direction, .. } => (direction, f32::INFINITY),
-    };
-    Some(Ray {
-        origin: point,
-        direction,
-        t_min: scene.render.epsilon,
-        t_max,
-        origin_sphere: secondary_origin(scene, hit.sphere),
-    })
 }
 
 /// Consecutive rays in packets of 8, the last one masked to the rays it holds.

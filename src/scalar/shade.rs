@@ -22,34 +22,19 @@ pub fn compute_lighting(
     let length_n = normal.length(); // 1 up to rounding; the book divides by it all the same
     let length_v = view.length();
     for light in &scene.lights {
-        let (light_intensity, vec_l, t_max) = match *light {
-            Light::Ambient { intensity: ambient } => {
-                intensity += ambient;
-                continue;
-            }
-            Light::Point {
-                intensity,
-                position,
-            } => (intensity, position - point, 1.0),
-            Light::Directional {
-                intensity,
-                direction,
-            } => (intensity, direction, f32::INFINITY),
+        let Some(shadow_ray) = shadow_ray(scene, point, light, origin_sphere) else {
+            // Ambient light reaches every point, unshadowed.
+            intensity += light.intensity();
+            continue;
         };
-
         if scene.render.shadows {
             *shadow_rays += 1;
-            let shadow_ray = Ray {
-                origin: point,
-                direction: vec_l,
-                t_min: scene.render.epsilon,
-                t_max,
-                origin_sphere,
-            };
             if occluded(&shadow_ray, &scene.spheres) {
                 continue;
             }
         }
+        let light_intensity = light.intensity();
+        let vec_l = shadow_ray.direction;
 
         let n_dot_l = normal.dot(vec_l);
         if n_dot_l > 0.0 {
@@ -65,6 +50,29 @@ pub fn compute_lighting(
         }
     }
     intensity
+}
+
+/// The shadow ray from `point` towards `light`: `L = position - P` with `t_max = 1` for a point
+/// light, `L = direction` with `t_max = inf` for a directional one; none for ambient light.
+/// `origin_sphere` is the sphere `point` lies on.
+pub fn shadow_ray(
+    scene: &Scene,
+    point: Vec3,
+    light: &Light,
+    origin_sphere: Option<u32>,
+) -> Option<Ray> {
+    let (direction, t_max) = match *light {
+        Light::Ambient { .. } => return None,
+        Light::Point { position, .. } => (position - point, 1.0),
+        Light::Directional { direction, .. } => (direction, f32::INFINITY),
+    };
+    Some(Ray {
+        origin: point,
+        direction,
+        t_min: scene.render.epsilon,
+        t_max,
+        origin_sphere,
+    })
 }
 
 /// The book's ReflectRay: `ray` mirrored about `normal`, `2 N (N.R) - R`.

@@ -91,6 +91,16 @@ pub enum Light {
     },
 }
 
+impl Light {
+    pub fn intensity(&self) -> f32 {
+        match *self {
+            Light::Ambient { intensity }
+            | Light::Point { intensity, .. }
+            | Light::Directional { intensity, .. } => intensity,
+        }
+    }
+}
+
 impl Scene {
     /// The scene with its image size and reflection depth replaced where `Some`
     /// (the command line's `--width`, `--height`, `--depth`). The values must already be
