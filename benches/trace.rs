@@ -2,16 +2,18 @@
 //! throughput in rays so the report reads as rays per second.
 //!
 //! `frame/*` renders whole frames (the book's demo 05, and seeded random scenes of 4 to 256
-//! spheres); `rays/*` replays one frame's recorded rays of each kind through the intersection
-//! kernels alone (`raypack::bench::replay`).
+//! spheres, with `--accel auto`); `rays/*` replays one frame's recorded rays of each kind
+//! through each backend's geometry alone (`raypack::bench::replay`), through the plain loop
+//! and through the BVH.
 
 use criterion::measurement::WallTime;
 use criterion::{
     criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, Throughput,
 };
-use raypack::bench::replay::{packet_hits, packets, record, scalar_hits, Kind};
-use raypack::packet::soa::Spheres8;
-use raypack::render::{render, with_threads, Backend};
+use raypack::bench::replay::{packet_hits, packets, record, scalar_hits};
+use raypack::packet::Geometry8;
+use raypack::render::{self, render, with_threads, Accel, Backend};
+use raypack::scalar::{Geometry, RayKind};
 use raypack::scene::random::random_scene;
 use raypack::scene::{book, RenderOverrides, Scene};
 
@@ -25,14 +27,15 @@ fn book_scene(width: u32, height: u32) -> Scene {
 
 /// Times `scene` with both backends in `group`, labelled `label`.
 fn bench_frame(group: &mut BenchmarkGroup<'_, WallTime>, scene: &Scene, label: &str) {
-    let rays = render(scene, Backend::Scalar).1.rays.total();
+    let rays = render(scene, Backend::Scalar, Accel::Auto).1.rays.total();
     group.throughput(Throughput::Elements(rays));
     for backend in Backend::ALL {
         group.bench_with_input(
             BenchmarkId::new(backend.name(), label),
             scene,
             |b, scene| {
-                with_threads(1, || b.iter(|| render(scene, backend))).expect("a thread pool")
+                with_threads(1, || b.iter(|| render(scene, backend, Accel::Auto)))
+                    .expect("a thread pool")
             },
         );
     }
@@ -59,29 +62,36 @@ fn frames(c: &mut Criterion) {
     group.finish();
 }
 
-/// The intersection kernels alone, per ray kind, on the rays of one 640x360 frame.
+/// Each backend's geometry alone, per ray kind, on the rays of one 640x360 frame, through the
+/// plain loop and through the BVH.
 fn rays(c: &mut Criterion) {
     for (name, scene) in [
         ("raytracer-05", book_scene(640, 360)),
         ("random-64", random_scene(1, 64, 640, 360, 3)),
+        ("random-1024", random_scene(1, 1024, 640, 360, 3)),
     ] {
-        let recording = record(&scene);
-        let spheres8 = Spheres8::new(&scene);
         let mut group = c.benchmark_group(format!("rays/{name}"));
         group.sample_size(20);
-        for kind in Kind::ALL {
-            let rays = recording.rays(kind);
-            if rays.is_empty() {
-                continue;
+        for accel in [Accel::None, Accel::Bvh] {
+            let (bvh, _) = render::build(&scene, accel);
+            let recording = record(&scene, &bvh);
+            let geometry = Geometry::new(&scene.spheres, &bvh);
+            let geometry8 = Geometry8::new(&scene, &bvh);
+            for kind in RayKind::ALL {
+                let rays = recording.rays(kind);
+                if rays.is_empty() {
+                    continue;
+                }
+                let packed = packets(kind, rays);
+                let label = format!("{}/{}", kind.name(), accel.name());
+                group.throughput(Throughput::Elements(rays.len() as u64));
+                group.bench_function(BenchmarkId::new("scalar", &label), |b| {
+                    b.iter(|| scalar_hits(kind, rays, &geometry))
+                });
+                group.bench_function(BenchmarkId::new("packet", &label), |b| {
+                    b.iter(|| packet_hits(kind, &packed, &geometry8))
+                });
             }
-            let packed = packets(kind, rays);
-            group.throughput(Throughput::Elements(rays.len() as u64));
-            group.bench_function(BenchmarkId::new("scalar", kind.name()), |b| {
-                b.iter(|| scalar_hits(kind, rays, &scene.spheres))
-            });
-            group.bench_function(BenchmarkId::new("packet", kind.name()), |b| {
-                b.iter(|| packet_hits(kind, &packed, &spheres8))
-            });
         }
         group.finish();
     }

@@ -21,6 +21,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod accel;
 pub mod batch;
 pub mod bench;
 pub mod error;

@@ -1,24 +1,22 @@
 //! Known-answer tests: tiny scenes whose colours, hits and ray counts follow from the book's
 //! formulas (SCENES.md) with pencil and paper. Every expected value is a literal worked out by
-//! hand, with the arithmetic beside it, and every test runs against both backends, so a formula
-//! that drifts in one backend fails here even if the other drifts with it.
+//! hand, with the arithmetic beside it, and every test runs against both backends, each through
+//! the plain loop over the spheres and through a BVH, so a formula that drifts in one backend
+//! fails here even if the other drifts with it.
 //!
 //! Geometry used throughout: an even `W`x`H` image with the default viewport sends its pixel
 //! (`W/2`, `H/2 - 1`) straight down the view axis (canvas x = 0, y = 0), so a unit sphere at
 //! (0, 0, 4) is hit head-on at P = (0, 0, 3) with normal N = (0, 0, -1) and V = -D = (0, 0, -1).
 
 use glam::{Mat3, Vec3};
+use raypack::accel::{BuildOptions, Bvh};
 use raypack::film::Framebuffer;
-use raypack::packet::intersect::{closest_intersection8, occluded8};
-use raypack::packet::lanes::{count, first_lanes};
-use raypack::packet::soa::Spheres8;
+use raypack::packet::lanes::Mask8;
 use raypack::packet::trace::Scratch8;
-use raypack::packet::{trace_ray8, Ray8};
-use raypack::render::{render, Backend, RayCounts, RenderStats};
-use raypack::scalar::intersect::{
-    closest_intersection, direction_scale, intersect_ray_sphere, occluded,
-};
-use raypack::scalar::{trace_ray, Hit, Ray};
+use raypack::packet::{trace_ray8, Frame8, Ray8};
+use raypack::render::{render, Accel, Backend, RayCounts, RenderStats};
+use raypack::scalar::intersect::{direction_scale, intersect_ray_sphere};
+use raypack::scalar::{trace_ray, Frame, Hit, Ray};
 use raypack::scene::{Camera, Light, RenderSettings, Scene, Sphere, Viewport};
 
 /// Colours are compared to 0.01 of a level: f32 rounding in normalisations and `pow` is about
@@ -106,13 +104,53 @@ fn from_surface(ray: Ray, index: u32) -> Ray {
 // ---------------------------------------------------------------------------------------------
 // Running both backends
 
-/// `scene` rendered by every backend.
-fn renders(scene: &Scene) -> Vec<(Backend, Framebuffer, RenderStats)> {
-    Backend::ALL
+/// A backend and the acceleration structure it traces through.
+#[derive(Debug, Clone, Copy)]
+struct Tracer {
+    backend: Backend,
+    accel: Accel,
+}
+
+impl Tracer {
+    const ALL: [Tracer; 4] = [
+        Tracer::new(Backend::Scalar, Accel::None),
+        Tracer::new(Backend::Scalar, Accel::Bvh),
+        Tracer::new(Backend::Packet, Accel::None),
+        Tracer::new(Backend::Packet, Accel::Bvh),
+    ];
+
+    const fn new(backend: Backend, accel: Accel) -> Tracer {
+        Tracer { backend, accel }
+    }
+
+    fn name(&self) -> String {
+        format!("{} with accel {}", self.backend.name(), self.accel.name())
+    }
+
+    /// The tree over `scene`'s spheres: the plain loop's single leaf, or a BVH with leaves of
+    /// one sphere, so that even two spheres make a tree.
+    fn tree(&self, scene: &Scene) -> Bvh {
+        match self.accel {
+            Accel::None => Bvh::linear(&scene.spheres),
+            _ => Bvh::build(
+                &scene.spheres,
+                scene.camera.position,
+                &BuildOptions {
+                    max_leaf: 1,
+                    ..BuildOptions::default()
+                },
+            ),
+        }
+    }
+}
+
+/// `scene` rendered by every backend, through each acceleration structure.
+fn renders(scene: &Scene) -> Vec<(Tracer, Framebuffer, RenderStats)> {
+    Tracer::ALL
         .into_iter()
-        .map(|backend| {
-            let (film, stats) = render(scene, backend);
-            (backend, film, stats)
+        .map(|tracer| {
+            let (film, stats) = render(scene, tracer.backend, tracer.accel);
+            (tracer, film, stats)
         })
         .collect()
 }
@@ -127,38 +165,39 @@ fn axis_pixel(film: &Framebuffer) -> Vec3 {
 }
 
 #[track_caller]
-fn assert_color(what: &str, backend: Backend, got: Vec3, want: [f32; 3]) {
+fn assert_color(what: &str, tracer: Tracer, got: Vec3, want: [f32; 3]) {
     let want = Vec3::from(want);
     assert!(
         (got - want).abs().max_element() <= COLOR_TOLERANCE,
         "{what} ({}): got {got}, want {want}",
-        backend.name()
+        tracer.name()
     );
 }
 
 /// The colour on the view axis of `scene`, checked against `want` for every backend.
 #[track_caller]
 fn assert_axis_color(what: &str, scene: &Scene, want: [f32; 3]) {
-    for (backend, film, _) in renders(scene) {
-        assert_color(what, backend, axis_pixel(&film), want);
+    for (tracer, film, _) in renders(scene) {
+        assert_color(what, tracer, axis_pixel(&film), want);
     }
 }
 
-/// One ray traced by `backend` with up to `depth` bounces: its colour and the secondary rays
+/// One ray traced by `tracer` with up to `depth` bounces: its colour and the secondary rays
 /// it spawned. The packet backend gets the ray in lane 0 and seven inactive lanes, which must
 /// neither change the colour nor be counted.
-fn trace_one(backend: Backend, scene: &Scene, ray: Ray, depth: u32) -> (Vec3, RayCounts) {
+fn trace_one(tracer: Tracer, scene: &Scene, ray: Ray, depth: u32) -> (Vec3, RayCounts) {
     let mut counts = RayCounts::default();
-    let color = match backend {
-        Backend::Scalar => trace_ray(scene, &ray, depth, &mut counts),
+    let bvh = tracer.tree(scene);
+    let color = match tracer.backend {
+        Backend::Scalar => trace_ray(&Frame::new(scene, &bvh), &ray, depth, &mut counts),
         Backend::Packet => {
             let packet = Ray8 {
-                active: first_lanes(1),
+                active: Mask8::first_lanes(1),
                 ..Ray8::from([ray; 8])
             };
             let mut scratch = Scratch8::new(depth, scene.lights.len());
-            let spheres = Spheres8::new(scene);
-            trace_ray8(scene, &spheres, packet, depth, &mut scratch, &mut counts).to_array()[0]
+            let frame = Frame8::new(scene, &bvh);
+            trace_ray8(&frame, packet, depth, &mut scratch, &mut counts).to_array()[0]
         }
     };
     (color, counts)
@@ -169,35 +208,57 @@ fn spheres_only(spheres: &[Sphere]) -> Scene {
     scene(1, 1, spheres.to_vec(), Vec::new())
 }
 
-/// The closest hit of `ray` from each backend. The packet backend traces the ray in all 8 lanes,
-/// which must agree with each other.
-fn closest_hits(ray: Ray, spheres: &[Sphere]) -> [(Backend, Option<Hit>); 2] {
-    let scalar = closest_intersection(&ray, spheres);
-    let packet = closest_intersection8(
-        &Ray8::from([ray; 8]),
-        &Spheres8::new(&spheres_only(spheres)),
-    );
-    let lanes: Vec<Option<Hit>> = (0..8).map(|lane| packet.lane(lane)).collect();
-    assert!(
-        lanes.iter().all(|hit| *hit == lanes[0]),
-        "identical lanes disagree: {lanes:?}"
-    );
-    [(Backend::Scalar, scalar), (Backend::Packet, lanes[0])]
+/// The closest hit of `ray` from each tracer. The packet backend traces the ray in all 8
+/// lanes, which must agree with each other.
+fn closest_hits(ray: Ray, spheres: &[Sphere]) -> Vec<(Tracer, Option<Hit>)> {
+    let scene = spheres_only(spheres);
+    Tracer::ALL
+        .into_iter()
+        .map(|tracer| {
+            let bvh = tracer.tree(&scene);
+            let hit = match tracer.backend {
+                Backend::Scalar => Frame::new(&scene, &bvh).geometry.closest_hit(&ray),
+                Backend::Packet => {
+                    let hits = Frame8::new(&scene, &bvh)
+                        .geometry
+                        .closest_hit8(&Ray8::from([ray; 8]));
+                    let lanes: Vec<Option<Hit>> = (0..8).map(|lane| hits.lane(lane)).collect();
+                    assert!(
+                        lanes.iter().all(|hit| *hit == lanes[0]),
+                        "identical lanes disagree: {lanes:?}"
+                    );
+                    lanes[0]
+                }
+            };
+            (tracer, hit)
+        })
+        .collect()
 }
 
-/// Whether each backend finds `ray` blocked (all 8 packet lanes must agree).
-fn occlusions(ray: Ray, spheres: &[Sphere]) -> [(Backend, bool); 2] {
-    let scalar = occluded(&ray, spheres);
-    let blocked = count(occluded8(
-        &Ray8::from([ray; 8]),
-        &Spheres8::new(&spheres_only(spheres)),
-        &mut 0,
-    ));
-    assert!(
-        blocked == 0 || blocked == 8,
-        "identical lanes disagree: {blocked} of 8 blocked"
-    );
-    [(Backend::Scalar, scalar), (Backend::Packet, blocked == 8)]
+/// Whether each tracer finds `ray` blocked (all 8 packet lanes must agree).
+fn occlusions(ray: Ray, spheres: &[Sphere]) -> Vec<(Tracer, bool)> {
+    let scene = spheres_only(spheres);
+    Tracer::ALL
+        .into_iter()
+        .map(|tracer| {
+            let bvh = tracer.tree(&scene);
+            let blocked = match tracer.backend {
+                Backend::Scalar => Frame::new(&scene, &bvh).geometry.occluded(&ray),
+                Backend::Packet => {
+                    let blocked = Frame8::new(&scene, &bvh)
+                        .geometry
+                        .occluded8(&Ray8::from([ray; 8]), &mut 0)
+                        .count();
+                    assert!(
+                        blocked == 0 || blocked == 8,
+                        "identical lanes disagree: {blocked} of 8 blocked"
+                    );
+                    blocked == 8
+                }
+            };
+            (tracer, blocked)
+        })
+        .collect()
 }
 
 /// Both roots of `ray` against `sphere` (listed first, index 0), as the scalar code solves them.
@@ -210,27 +271,23 @@ fn ulps(a: f32, b: f32) -> u32 {
     a.to_bits().abs_diff(b.to_bits())
 }
 
-/// Both backends hit sphere `want.0` at `t = want.1` within `max_ulps`, or both miss.
+/// Every tracer hits sphere `want.0` at `t = want.1` within `max_ulps`, or both miss.
 #[track_caller]
 fn assert_hit(what: &str, ray: Ray, spheres: &[Sphere], want: Option<(u32, f32)>, max_ulps: u32) {
-    for (backend, hit) in closest_hits(ray, spheres) {
+    for (tracer, hit) in closest_hits(ray, spheres) {
         let ok = match (hit, want) {
             (None, None) => true,
             (Some(hit), Some((sphere, t))) => hit.sphere == sphere && ulps(hit.t, t) <= max_ulps,
             _ => false,
         };
-        assert!(
-            ok,
-            "{what} ({}): got {hit:?}, want {want:?}",
-            backend.name()
-        );
+        assert!(ok, "{what} ({}): got {hit:?}, want {want:?}", tracer.name());
     }
 }
 
 #[track_caller]
 fn assert_occluded(what: &str, ray: Ray, spheres: &[Sphere], want: bool) {
-    for (backend, blocked) in occlusions(ray, spheres) {
-        assert_eq!(blocked, want, "{what} ({}): occluded", backend.name());
+    for (tracer, blocked) in occlusions(ray, spheres) {
+        assert_eq!(blocked, want, "{what} ({}): occluded", tracer.name());
     }
 }
 
@@ -250,7 +307,7 @@ fn ambient_lights_scale_the_sphere_colour_and_misses_show_the_background() {
     // s = (x^2 + y^2) / 16. d < 1 needs s < 1/15 = 0.0667: the centre (s = 0) and its four
     // neighbours (s = 1/16 = 0.0625); the next ring has s >= 2/16. A plus sign of 5 pixels.
     let plus = [(2, 1), (1, 1), (3, 1), (2, 0), (2, 2)];
-    for (backend, film, _) in renders(&lit) {
+    for (tracer, film, _) in renders(&lit) {
         for row in 0..4 {
             for column in 0..4 {
                 let want = if plus.contains(&(column, row)) {
@@ -259,7 +316,7 @@ fn ambient_lights_scale_the_sphere_colour_and_misses_show_the_background() {
                     [10.0, 20.0, 30.0]
                 };
                 let got = pixel(&film, column, row);
-                assert_color(&format!("pixel ({column}, {row})"), backend, got, want);
+                assert_color(&format!("pixel ({column}, {row})"), tracer, got, want);
             }
         }
         assert_eq!(film.to_rgb8().get_pixel(2, 1).0, [150, 75, 30]);
@@ -271,10 +328,10 @@ fn ambient_lights_scale_the_sphere_colour_and_misses_show_the_background() {
         sphere([0.0, 0.0, 4.0], 1.0, [255.0, 253.0, 1.0]),
         vec![ambient(0.5)],
     );
-    for (backend, film, _) in renders(&halves) {
+    for (tracer, film, _) in renders(&halves) {
         assert_color(
             "half levels",
-            backend,
+            tracer,
             axis_pixel(&film),
             [127.5, 126.5, 0.5],
         );
@@ -282,7 +339,7 @@ fn ambient_lights_scale_the_sphere_colour_and_misses_show_the_background() {
             film.to_rgb8().get_pixel(2, 1).0,
             [128, 126, 0],
             "{}",
-            backend.name()
+            tracer.name()
         );
     }
 }
@@ -367,10 +424,10 @@ fn specular_is_not_gated_on_the_diffuse_term() {
         Vec3::new(10.0, -1.0, 0.0),
         1.0,
     );
-    for backend in Backend::ALL {
-        let (color, counts) = trace_one(backend, &lit, grazing, 0);
-        assert_color("highlight below the horizon", backend, color, [99.0; 3]);
-        assert_eq!(counts, RayCounts::default(), "{}", backend.name());
+    for tracer in Tracer::ALL {
+        let (color, counts) = trace_one(tracer, &lit, grazing, 0);
+        assert_color("highlight below the horizon", tracer, color, [99.0; 3]);
+        assert_eq!(counts, RayCounts::default(), "{}", tracer.name());
     }
 }
 
@@ -522,15 +579,15 @@ fn facing_mirrors_bounce_exactly_depth_times() {
     ];
     let axis = Ray::primary(Vec3::ZERO, Vec3::Z, 1.0);
     for (depth, want) in (0u32..).zip(expected) {
-        for backend in Backend::ALL {
-            let (color, counts) = trace_one(backend, &mirrors, axis, depth);
-            assert_color(&format!("depth {depth}"), backend, color, want);
+        for tracer in Tracer::ALL {
+            let (color, counts) = trace_one(tracer, &mirrors, axis, depth);
+            assert_color(&format!("depth {depth}"), tracer, color, want);
             let want_counts = RayCounts {
                 primary: 0,
                 shadow: 0,
                 reflection: u64::from(depth),
             };
-            assert_eq!(counts, want_counts, "depth {depth} ({})", backend.name());
+            assert_eq!(counts, want_counts, "depth {depth} ({})", tracer.name());
         }
     }
 }
@@ -617,18 +674,18 @@ fn camera_position_and_rotation_move_the_primary_rays() {
     turned.render.background = Vec3::new(10.0, 20.0, 30.0);
     turned.camera.position = Vec3::new(4.0, 0.0, 4.0);
     turned.camera.rotation = rows([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]);
-    for (backend, film, _) in renders(&turned) {
-        assert_color("centre", backend, pixel(&film, 2, 1), [10.0, 20.0, 30.0]);
-        assert_color("left", backend, pixel(&film, 1, 1), [255.0, 0.0, 0.0]);
-        assert_color("right", backend, pixel(&film, 3, 1), [0.0, 255.0, 0.0]);
+    for (tracer, film, _) in renders(&turned) {
+        assert_color("centre", tracer, pixel(&film, 2, 1), [10.0, 20.0, 30.0]);
+        assert_color("left", tracer, pixel(&film, 1, 1), [255.0, 0.0, 0.0]);
+        assert_color("right", tracer, pixel(&film, 3, 1), [0.0, 255.0, 0.0]);
     }
 
     // Without the turn the camera looks along +z, away from both balls: all background.
     let mut unturned = turned.clone();
     unturned.camera.rotation = Mat3::IDENTITY;
-    for (backend, film, _) in renders(&unturned) {
+    for (tracer, film, _) in renders(&unturned) {
         for &color in film.pixels() {
-            assert_color("unturned", backend, color, [10.0, 20.0, 30.0]);
+            assert_color("unturned", tracer, color, [10.0, 20.0, 30.0]);
         }
     }
 }
@@ -682,12 +739,12 @@ fn ray_counts_match_a_hand_count() {
             shadow,
             reflection,
         };
-        for (backend, _, stats) in renders(&counted) {
+        for (tracer, _, stats) in renders(&counted) {
             assert_eq!(
                 stats.rays,
                 want,
                 "depth {depth}, shadows {shadows} ({})",
-                backend.name()
+                tracer.name()
             );
         }
     }
@@ -812,7 +869,8 @@ fn the_book_floor_is_hit_at_its_top_and_never_by_itself() {
     // The same from a point found by an oblique primary ray, which is on the floor only up to
     // rounding: the hint, not the arithmetic, keeps the bounce off the floor.
     let oblique = ray([0.0; 3], [0.3, -0.2, 1.0], 1.0, f32::INFINITY);
-    let hit = closest_intersection(&oblique, &floor_and_ball).expect("the floor is below");
+    let (_, hit) = closest_hits(oblique, &floor_and_ball)[0];
+    let hit = hit.expect("the floor is below");
     assert_eq!(hit.sphere, 1);
     let landing = oblique.origin + oblique.direction * hit.t;
     let mirrored = Vec3::new(0.3, 0.2, 1.0); // D with its vertical part flipped

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use image::RgbImage;
 use raypack::film::{self, Diff};
-use raypack::render::{render, Backend};
+use raypack::render::{render, Accel, Backend};
 use raypack::scene::{load_scene, RenderOverrides, Scene};
 
 /// The bar for an f32 render of an f64 original: at least 99.99% of the pixels identical and
@@ -48,14 +48,21 @@ fn book_scene(file: &str) -> Scene {
     load_scene(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Renders `scene` with both backends (which must agree byte for byte) and compares the image
-/// with the reference.
+/// Renders `scene` with both backends, with and without the BVH (which must all agree byte for
+/// byte), and compares the image with the reference.
 fn compare(scene: &Scene, reference: &RgbImage) -> Diff {
-    let [scalar, packet] = Backend::ALL.map(|backend| render(scene, backend).0.to_rgb8());
-    assert!(
-        scalar == packet,
-        "the packet image differs from the scalar one"
-    );
+    let scalar = render(scene, Backend::Scalar, Accel::None).0.to_rgb8();
+    for backend in Backend::ALL {
+        for accel in [Accel::None, Accel::Bvh] {
+            let image = render(scene, backend, accel).0.to_rgb8();
+            assert!(
+                image == scalar,
+                "the {} image with accel {} differs from the scalar plain loop's",
+                backend.name(),
+                accel.name()
+            );
+        }
+    }
     film::diff(&scalar, reference).expect("the reference is 600x600 like the scene")
 }
 
@@ -126,12 +133,20 @@ fn epsilon_zero_shows_shadow_acne_like_the_book() {
     else {
         return;
     };
-    let acne = render(&book_scene("raytracer-04-eps0.toml"), Backend::Packet)
-        .0
-        .to_rgb8();
-    let clean = render(&book_scene("raytracer-04.toml"), Backend::Packet)
-        .0
-        .to_rgb8();
+    let acne = render(
+        &book_scene("raytracer-04-eps0.toml"),
+        Backend::Packet,
+        Accel::Bvh,
+    )
+    .0
+    .to_rgb8();
+    let clean = render(
+        &book_scene("raytracer-04.toml"),
+        Backend::Packet,
+        Accel::Bvh,
+    )
+    .0
+    .to_rgb8();
     let darkened = |noisy: &RgbImage, clean: &RgbImage| {
         let count = noisy
             .pixels()

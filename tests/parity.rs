@@ -5,24 +5,24 @@
 //! of `t`, colours by the bits of every channel, ray counts exactly. Inputs come from a seeded
 //! generator, and every failure names the seed that reproduces it.
 //!
-//! * Lane level: `closest_intersection8` / `occluded8` against `closest_intersection` /
-//!   `occluded` for random and hand-made rays, with partly masked packets; `Ray8::primary`
-//!   against `Viewport::direction`; `pow8` against `pow`.
-//! * Image level: random scenes, edge-case scenes, the book's scenes, and 1 vs 2 threads.
+//! * Lane level: `closest_hit8` / `occluded8` against `closest_hit` / `occluded` for random and
+//!   hand-made rays, with partly masked packets, each through the plain loop and through a
+//!   BVH, against the scalar plain loop; `Ray8::primary` against `Viewport::direction`; `pow8`
+//!   against `pow`.
+//! * Image level: random scenes, edge-case scenes, the book's scenes, and 1 vs 2 threads, with
+//!   both backends and both acceleration choices against the scalar plain loop.
 
 use std::f32::consts::{FRAC_1_SQRT_2, PI};
 
 use glam::{EulerRot, Mat3, Vec3};
+use raypack::accel::{BuildOptions, Bvh};
 use raypack::film::Framebuffer;
-use raypack::packet::intersect::{closest_intersection8, occluded8};
 use raypack::packet::lanes::{F32x8, Mask8, LANES};
 use raypack::packet::shade::pow8;
-use raypack::packet::soa::Spheres8;
-use raypack::packet::Ray8;
-use raypack::render::{render, with_threads, Backend, RayCounts, RenderStats};
-use raypack::scalar::intersect::{closest_intersection, occluded};
+use raypack::packet::{Geometry8, Ray8};
+use raypack::render::{render, with_threads, Accel, Backend, RayCounts, RenderStats};
 use raypack::scalar::shade::pow;
-use raypack::scalar::{Hit, Ray};
+use raypack::scalar::{Geometry, Hit, Ray};
 use raypack::scene::{Camera, Light, RenderSettings, Scene, Sphere, Viewport, MAX_SIDE};
 
 // ---------------------------------------------------------------------------------------------
@@ -262,7 +262,23 @@ fn random_scene(seed: u64) -> Scene {
 /// A mask with lane `i` set where bit `i` of `bits` is.
 fn mask(bits: u8) -> Mask8 {
     let lanes: [f32; LANES] = std::array::from_fn(|i| f32::from((bits >> i) & 1));
-    F32x8::new(lanes).simd_gt(F32x8::ZERO)
+    F32x8::new(lanes).simd_gt(F32x8::ZERO).into()
+}
+
+/// The trees every lane check runs through: the plain loop, and a BVH with leaves of one
+/// sphere, so that even a handful of spheres makes a tree of several levels.
+fn trees(scene: &Scene) -> [(&'static str, Bvh); 2] {
+    let options = BuildOptions {
+        max_leaf: 1,
+        ..BuildOptions::default()
+    };
+    [
+        ("plain loop", Bvh::linear(&scene.spheres)),
+        (
+            "BVH",
+            Bvh::build(&scene.spheres, scene.camera.position, &options),
+        ),
+    ]
 }
 
 /// A hit as exactly comparable data: sphere index and the bits of `t`.
@@ -279,28 +295,56 @@ struct Tally {
     surface: u64,
 }
 
-/// Traces `rays` as one packet with `active` lanes and checks every lane against the scalar
-/// functions: active lanes must agree bit for bit, inactive lanes must report no hit and no
-/// blocker.
+/// Traces `rays` as one packet with `active` lanes through each of `trees` and checks every
+/// lane against the scalar plain loop, and the scalar traversal of each tree too: active lanes
+/// must agree bit for bit, inactive lanes must report no hit and no blocker.
 fn check_packet(
     label: &str,
     scene: &Scene,
-    spheres: &Spheres8,
+    trees: &[(&'static str, Bvh)],
     rays: [Ray; LANES],
     active: u8,
     from_camera: bool,
     tally: &mut Tally,
+) {
+    let oracle = Bvh::linear(&scene.spheres);
+    let oracle = Geometry::new(&scene.spheres, &oracle);
+    for (tree, bvh) in trees {
+        let label = format!("{label}, {tree}");
+        let scalar = Geometry::new(&scene.spheres, bvh);
+        let packet = Geometry8::new(scene, bvh);
+        check_lanes(&label, &oracle, &scalar, &packet, rays, active, from_camera);
+    }
+    for (lane, ray) in rays.iter().enumerate() {
+        if (active >> lane) & 1 == 1 {
+            let hit = oracle.closest_hit(ray);
+            tally.lanes += 1;
+            tally.hits += u64::from(hit.is_some());
+            tally.blocked += u64::from(oracle.occluded(ray));
+            tally.surface += u64::from(ray.origin_sphere.is_some());
+        }
+    }
+}
+
+fn check_lanes(
+    label: &str,
+    oracle: &Geometry,
+    scalar: &Geometry,
+    geometry8: &Geometry8,
+    rays: [Ray; LANES],
+    active: u8,
+    from_camera: bool,
 ) {
     let packet = Ray8 {
         active: mask(active),
         from_camera,
         ..Ray8::from(rays)
     };
-    let hits = closest_intersection8(&packet, spheres);
+    let hits = geometry8.closest_hit8(&packet);
     // Any sphere may be tried first (the shadow test's blocker hint): the answer must not
     // depend on it. The label's length varies the choice from packet to packet.
-    let mut first = label.len() % spheres.len().max(1);
-    let blocked = occluded8(&packet, spheres, &mut first).to_bitmask();
+    let mut first = label.len() % geometry8.spheres.constants.len().max(1);
+    let blocked = geometry8.occluded8(&packet, &mut first).bits();
     for (lane, &ray) in rays.iter().enumerate() {
         assert_eq!(
             ray_bits(&packet.lane(lane)),
@@ -314,22 +358,23 @@ fn check_packet(
             assert!(!got_blocked, "{label}, inactive lane {lane} is blocked");
             continue;
         }
-        let want_hit = closest_intersection(&ray, &scene.spheres);
-        let want_blocked = occluded(&ray, &scene.spheres);
-        assert_eq!(
-            hit_bits(got_hit),
-            hit_bits(want_hit),
-            "{label}, lane {lane}, {ray:?}: packet hit {got_hit:?} vs scalar hit {want_hit:?} \
-             (compared as sphere and t bits)",
-        );
-        assert_eq!(
-            got_blocked, want_blocked,
-            "{label}, lane {lane}, {ray:?}: packet occluded vs scalar occluded"
-        );
-        tally.lanes += 1;
-        tally.hits += u64::from(want_hit.is_some());
-        tally.blocked += u64::from(want_blocked);
-        tally.surface += u64::from(ray.origin_sphere.is_some());
+        let want_hit = oracle.closest_hit(&ray);
+        let want_blocked = oracle.occluded(&ray);
+        for (side, hit, blocked) in [
+            ("packet", got_hit, got_blocked),
+            ("scalar", scalar.closest_hit(&ray), scalar.occluded(&ray)),
+        ] {
+            assert_eq!(
+                hit_bits(hit),
+                hit_bits(want_hit),
+                "{label}, lane {lane}, {ray:?}: {side} hit {hit:?} vs the plain loop's \
+                 {want_hit:?} (compared as sphere and t bits)",
+            );
+            assert_eq!(
+                blocked, want_blocked,
+                "{label}, lane {lane}, {ray:?}: {side} occluded vs the plain loop's"
+            );
+        }
     }
 }
 
@@ -396,7 +441,8 @@ fn random_ray(rng: &mut Rng, spheres: &[Sphere]) -> Ray {
         5 => {
             // A hit point exactly as tracing computes it, leaving towards a random point.
             let probe = Ray::primary(anywhere, target.center - anywhere, 0.0);
-            match closest_intersection(&probe, spheres) {
+            let linear = Bvh::linear(spheres);
+            match Geometry::new(spheres, &linear).closest_hit(&probe) {
                 Some(hit) => {
                     let point = probe.origin + probe.direction * hit.t;
                     let towards = anywhere + rng.vec3(-5.0, 5.0) - point;
@@ -446,12 +492,12 @@ fn random_rays_hit_and_are_blocked_exactly_as_in_the_scalar_code() {
         let camera = rng.vec3(-3.0, 3.0);
         let spheres = random_spheres(&mut rng, camera, Mat3::IDENTITY, count, floor);
         let scene = scene_with(spheres, camera);
-        let spheres8 = Spheres8::new(&scene);
+        let trees = trees(&scene);
         for packet in 0..16 {
             let label = format!("sphere set seed {}, packet {packet}", 1_000 + seed);
             let rays: [Ray; LANES] = std::array::from_fn(|_| random_ray(&mut rng, &scene.spheres));
             let active = random_mask(&mut rng);
-            check_packet(&label, &scene, &spheres8, rays, active, false, &mut tally);
+            check_packet(&label, &scene, &trees, rays, active, false, &mut tally);
 
             // A primary-ray packet: every lane from the camera, whose sphere offsets the packet
             // backend takes from its per-frame table instead of computing them.
@@ -461,7 +507,7 @@ fn random_rays_hit_and_are_blocked_exactly_as_in_the_scalar_code() {
             });
             let label = format!("{label} (from the camera)");
             let active = random_mask(&mut rng);
-            check_packet(&label, &scene, &spheres8, primary, active, true, &mut tally);
+            check_packet(&label, &scene, &trees, primary, active, true, &mut tally);
         }
     }
     // The random cases are worth something only if they produce both outcomes plenty.
@@ -505,7 +551,7 @@ fn hand_made_rays_agree_in_every_lane_under_every_mask() {
         book_floor(Vec3::ONE, None, 0.5),
     ];
     let scene = scene_with(spheres, Vec3::ZERO);
-    let spheres8 = Spheres8::new(&scene);
+    let trees = trees(&scene);
     let ray = |origin: [f32; 3], direction: [f32; 3], t_min: f32, origin_sphere: Option<u32>| Ray {
         origin: Vec3::from(origin),
         direction: Vec3::from(direction),
@@ -533,7 +579,7 @@ fn hand_made_rays_agree_in_every_lane_under_every_mask() {
     let mut tally = Tally::default();
     for active in 0..=u8::MAX {
         let label = format!("hand-made packet, mask {active:#010b}");
-        check_packet(&label, &scene, &spheres8, rays, active, false, &mut tally);
+        check_packet(&label, &scene, &trees, rays, active, false, &mut tally);
     }
     assert_eq!(
         tally.lanes,
@@ -579,7 +625,7 @@ fn packet_primary_rays_equal_the_viewport_directions() {
             "{label}: primary rays start at the camera"
         );
         assert_eq!(
-            packet.active.to_bitmask(),
+            packet.active.bits(),
             u32::from(active),
             "{label}: active lanes"
         );
@@ -702,18 +748,23 @@ fn assert_same_pixels(label: &str, a: (&str, &Framebuffer), b: (&str, &Framebuff
     }
 }
 
-/// Renders `scene` with both backends and requires identical framebuffers and ray counts.
-/// Returns the ray counts.
+/// Renders `scene` with both backends, with and without the BVH, and requires framebuffers
+/// and ray counts identical to the scalar plain loop's. Returns the ray counts.
 #[track_caller]
 fn assert_backends_agree(label: &str, scene: &Scene) -> RayCounts {
-    let (scalar, scalar_stats) = render(scene, Backend::Scalar);
-    let (packet, packet_stats) = render(scene, Backend::Packet);
-    assert_same_pixels(label, ("scalar", &scalar), ("packet", &packet));
-    assert_eq!(
-        packet_stats.rays, scalar_stats.rays,
-        "{label}: ray counts, packet vs scalar"
-    );
-    scalar_stats.rays
+    let (oracle, oracle_stats) = render(scene, Backend::Scalar, Accel::None);
+    for backend in Backend::ALL {
+        for accel in [Accel::None, Accel::Bvh] {
+            let name = format!("{} with accel {}", backend.name(), accel.name());
+            let (image, stats) = render(scene, backend, accel);
+            assert_same_pixels(label, ("scalar with accel none", &oracle), (&name, &image));
+            assert_eq!(
+                stats.rays, oracle_stats.rays,
+                "{label}: ray counts, {name} vs scalar with accel none"
+            );
+        }
+    }
+    oracle_stats.rays
 }
 
 #[test]
@@ -889,7 +940,7 @@ fn edge_case_scenes_render_identically() {
 
 /// `scene` rendered by `backend` on a pool of `threads` threads.
 fn render_on(threads: usize, scene: &Scene, backend: Backend) -> (Framebuffer, RenderStats) {
-    with_threads(threads, || render(scene, backend)).expect("a thread pool")
+    with_threads(threads, || render(scene, backend, Accel::Bvh)).expect("a thread pool")
 }
 
 #[test]

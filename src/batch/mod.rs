@@ -27,7 +27,7 @@ use rayon::prelude::*;
 
 use crate::error::Error;
 use crate::film;
-use crate::render::{self, Backend, RayCounts, RenderStats};
+use crate::render::{self, Accel, Backend, RayCounts, RenderStats};
 use crate::scene::{Animation, RenderOverrides, Scene};
 
 /// Images below this many pixels are rendered one per worker, side by side: splitting a small
@@ -120,6 +120,7 @@ pub fn plan(
 #[derive(Debug, Clone, Copy)]
 pub struct Settings {
     pub backend: Backend,
+    pub accel: Accel,
     pub overrides: RenderOverrides,
     /// Go on after an image fails to be written (otherwise no new image is started).
     pub keep_going: bool,
@@ -182,7 +183,7 @@ pub fn run(
         let scene = animation
             .scene_at(job.frame)
             .with_overrides(&settings.overrides);
-        let (image, stats) = render::render(&scene, settings.backend);
+        let (image, stats) = render::render(&scene, settings.backend, settings.accel);
         // Written to a temporary file renamed into place: no partial image under its name.
         let written = film::write_image(&image.to_rgb8(), &job.path);
         let ok = written.is_ok();

@@ -28,7 +28,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::render::{self, Backend, RayCounts, MAX_THREADS};
+use crate::render::{self, Accel, Backend, RayCounts, MAX_THREADS};
 use crate::scene::{RenderOverrides, Scene};
 use progress::Progress;
 use replay::Replay;
@@ -49,6 +49,13 @@ pub struct Config {
     pub seed: u64,
     /// Whether to measure the trace-only replay (single-scene benchmarks only).
     pub replay: bool,
+    /// The acceleration structure every render uses (`auto` resolves per scene).
+    #[serde(serialize_with = "serialize_accel")]
+    pub accel: Accel,
+}
+
+fn serialize_accel<S: serde::Serializer>(accel: &Accel, serializer: S) -> Result<S::Ok, S::Error> {
+    serializer.serialize_str(accel.name())
 }
 
 /// Parses `--threads`: a comma-separated list of thread counts, each at least 1.
@@ -223,6 +230,10 @@ impl Summary {
 pub struct FrameRow {
     /// "scalar" or "packet".
     pub backend: &'static str,
+    /// "bvh" or "none": the structure the renders used.
+    pub accel: &'static str,
+    /// Seconds to build it (median over the timed runs; not part of `seconds`).
+    pub build_seconds: f64,
     pub threads: usize,
     /// Rays of one frame.
     pub rays: Rays,
@@ -333,7 +344,7 @@ impl Plan {
         let rounds = (self.config.warmup + self.config.runs) as f64;
         let mut total = 0.0;
         for scene in self.scenes() {
-            let frame = probe(scene)?;
+            let frame = probe(scene, self.config.accel)?;
             let parallel: f64 = self
                 .config
                 .threads
@@ -402,9 +413,11 @@ impl Plan {
             report.frames = compare(&self.scene, "", &self.config, stop, progress)?;
             if self.replays() && !stop.load(Ordering::Relaxed) {
                 progress.note("raypack bench: recording one frame's rays for the replay");
-                let recording = replay::record(&self.scene);
+                let (bvh, _) = render::build(&self.scene, self.config.accel);
+                let recording = replay::record(&self.scene, &bvh);
                 let replayed = replay::replay(
                     &self.scene,
+                    &bvh,
                     &recording,
                     self.config.warmup,
                     self.config.runs,
@@ -452,7 +465,7 @@ fn scene_name(parameter: &str, point: &Point, base: &str) -> String {
 
 /// Seconds of one single-threaded frame of `scene` with each backend, summed, from a render of
 /// at most [`PROBE_PIXELS`] pixels with the same framing.
-fn probe(scene: &Scene) -> crate::Result<f64> {
+fn probe(scene: &Scene, accel: Accel) -> crate::Result<f64> {
     let pixels = scene.pixel_count();
     let scale = (PROBE_PIXELS as f64 / pixels as f64).sqrt().min(1.0);
     let side = |n: u32| ((f64::from(n) * scale).round() as u32).max(1);
@@ -468,7 +481,10 @@ fn probe(scene: &Scene) -> crate::Result<f64> {
         Backend::ALL
             .map(|backend| {
                 (0..2)
-                    .map(|_| render::render(&small, backend).1.elapsed.as_secs_f64())
+                    .map(|_| {
+                        let (_, stats) = render::render(&small, backend, accel);
+                        (stats.elapsed + stats.accel.build).as_secs_f64()
+                    })
                     .fold(f64::INFINITY, f64::min)
             })
             .iter()
@@ -493,18 +509,21 @@ fn compare(
         }
         let measured = render::with_threads(threads, || {
             let mut seconds = Backend::ALL.map(|_| Vec::new());
+            let mut builds = Backend::ALL.map(|_| Vec::new());
             let mut rays = Backend::ALL.map(|_| RayCounts::default());
+            let mut accel = config.accel.resolve(scene.spheres.len());
             'rounds: for round in 0..config.warmup + config.runs {
                 let timed = round >= config.warmup;
-                for (backend, (samples, counts)) in Backend::ALL
+                for (backend, ((samples, counts), build)) in Backend::ALL
                     .into_iter()
-                    .zip(seconds.iter_mut().zip(&mut rays))
+                    .zip(seconds.iter_mut().zip(&mut rays).zip(&mut builds))
                 {
                     if stop.load(Ordering::Relaxed) {
                         break 'rounds;
                     }
-                    let (_, stats) = render::render(scene, backend);
+                    let (_, stats) = render::render(scene, backend, config.accel);
                     let elapsed = stats.elapsed.as_secs_f64();
+                    accel = stats.accel.accel;
                     let label = format!(
                         "{what}{}, {threads} thread{}",
                         backend.name(),
@@ -513,19 +532,22 @@ fn compare(
                     progress.step(&label, elapsed, timed);
                     if timed {
                         samples.push(elapsed);
+                        build.push(stats.accel.build.as_secs_f64());
                         *counts = stats.rays;
                     }
                 }
             }
-            (seconds, rays)
+            (seconds, builds, rays, accel)
         })?;
-        let (seconds, rays) = measured;
+        let (seconds, builds, rays, accel) = measured;
         let mut pair: Vec<FrameRow> = Backend::ALL
             .into_iter()
-            .zip(seconds.iter().zip(rays))
-            .filter_map(|(backend, (samples, counts))| {
+            .zip(seconds.iter().zip(rays).zip(&builds))
+            .filter_map(|(backend, ((samples, counts), build))| {
                 Some(FrameRow {
                     backend: backend.name(),
+                    accel: accel.name(),
+                    build_seconds: Summary::of(build, 0)?.median_seconds,
                     threads,
                     rays: counts.into(),
                     seconds: Summary::of(samples, counts.total())?,
@@ -644,6 +666,7 @@ mod tests {
             max_seconds: 60.0,
             seed: 1,
             replay: true,
+            accel: Accel::Auto,
         }
     }
 

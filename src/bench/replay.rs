@@ -18,35 +18,11 @@ use serde::Serialize;
 
 use super::progress::Progress;
 use super::{Rays, Summary};
-use crate::packet::intersect::{closest_intersection8, occluded8};
-use crate::packet::lanes::{count, first_lanes, LANES};
-use crate::packet::soa::Spheres8;
-use crate::packet::Ray8;
-use crate::scalar::intersect::{closest_intersection, occluded};
-use crate::scalar::shade::{reflect_ray, shadow_ray};
-use crate::scalar::trace::{secondary_origin, Surface};
-use crate::scalar::Ray;
-use crate::scene::{Scene, Sphere, Viewport};
-
-/// The kinds of ray, each with its own kernel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    Primary,
-    Shadow,
-    Reflection,
-}
-
-impl Kind {
-    pub const ALL: [Kind; 3] = [Kind::Primary, Kind::Shadow, Kind::Reflection];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Kind::Primary => "primary",
-            Kind::Shadow => "shadow",
-            Kind::Reflection => "reflection",
-        }
-    }
-}
+use crate::accel::Bvh;
+use crate::packet::lanes::{Mask8, LANES};
+use crate::packet::{Geometry8, Observer8, PacketBackend, Ray8};
+use crate::scalar::{Geometry, Ray, RayKind};
+use crate::scene::Scene;
 
 /// One frame's rays, by kind.
 #[derive(Debug, Clone, Default)]
@@ -61,16 +37,16 @@ pub struct Recording {
 }
 
 impl Recording {
-    pub fn rays(&self, kind: Kind) -> &[Ray] {
+    pub fn rays(&self, kind: RayKind) -> &[Ray] {
         match kind {
-            Kind::Primary => &self.primary,
-            Kind::Shadow => &self.shadow,
-            Kind::Reflection => &self.reflection,
+            RayKind::Primary => &self.primary,
+            RayKind::Shadow => &self.shadow,
+            RayKind::Reflection => &self.reflection,
         }
     }
 
     /// The average active lanes of the packet backend's packets of `kind`, out of 8.
-    pub fn lanes_per_packet(&self, kind: Kind) -> f64 {
+    pub fn lanes_per_packet(&self, kind: RayKind) -> f64 {
         let packets = self.packet_counts[kind as usize];
         self.rays(kind).len() as f64 / packets.max(1) as f64
     }
@@ -84,132 +60,81 @@ impl Recording {
     }
 }
 
-/// Where a ray hit, with what shading and bouncing need (`scalar::trace::Surface`, as the
-/// renderer computes it, so the recorded rays are the ones it traces, bit for bit).
-struct Hit {
-    surface: Surface,
-    sphere: u32,
+impl Observer8 for Recording {
+    /// Keeps the active lanes of every packet the packet backend traces, so the recording is
+    /// the renderer's own rays, bit for bit, in the order it meets them.
+    fn traced8(&mut self, kind: RayKind, ray: &Ray8) {
+        self.packet_counts[kind as usize] += 1;
+        let rays = match kind {
+            RayKind::Primary => &mut self.primary,
+            RayKind::Shadow => &mut self.shadow,
+            RayKind::Reflection => &mut self.reflection,
+        };
+        rays.extend(
+            (0..LANES)
+                .filter(|&lane| ray.active.lane(lane))
+                .map(|lane| ray.lane(lane)),
+        );
+    }
 }
 
-fn surface(ray: &Ray, spheres: &[Sphere]) -> Option<Hit> {
-    let hit = closest_intersection(ray, spheres)?;
-    Some(Hit {
-        surface: Surface::of(ray, hit.t, &spheres[hit.sphere as usize]),
-        sphere: hit.sphere,
-    })
-}
-
-/// Records every ray a render of `scene` traces (SCENES.md: one primary ray per pixel; per hit,
-/// one shadow ray per point or directional light when shadows are on; one reflection ray per
-/// bounce off a reflective sphere while depth remains).
-pub fn record(scene: &Scene) -> Recording {
-    let render = &scene.render;
-    let camera = &scene.camera;
-    let viewport = Viewport::new(camera, render.width, render.height);
+/// Records every ray a packet render of `scene` traces, by watching it render the frame (on
+/// the calling thread; the image is thrown away).
+pub fn record(scene: &Scene, bvh: &Bvh) -> Recording {
+    let backend = PacketBackend::new(scene, bvh);
     let mut recording = Recording::default();
-    let mut rays = Vec::with_capacity(LANES);
-    let mut hits = Vec::with_capacity(LANES);
-    for row in 0..render.height {
-        for first in (0..render.width).step_by(LANES) {
-            rays.clear();
-            rays.extend(
-                (first..render.width.min(first + LANES as u32)).map(|column| {
-                    Ray::primary(
-                        camera.position,
-                        viewport.direction(column, row),
-                        camera.projection_plane,
-                    )
-                }),
-            );
-            recording.primary.extend_from_slice(&rays);
-            recording.packet_counts[Kind::Primary as usize] += 1;
-            for remaining in (0..=render.recursion_depth).rev() {
-                hits.clear();
-                hits.extend(rays.iter().filter_map(|ray| surface(ray, &scene.spheres)));
-                if render.shadows {
-                    for light in &scene.lights {
-                        let before = recording.shadow.len();
-                        recording.shadow.extend(hits.iter().filter_map(|hit| {
-                            let origin_sphere = secondary_origin(scene, hit.sphere);
-                            shadow_ray(scene, hit.surface.point, light, origin_sphere)
-                        }));
-                        if recording.shadow.len() > before {
-                            recording.packet_counts[Kind::Shadow as usize] += 1;
-                        }
-                    }
-                }
-                rays.clear();
-                if remaining > 0 {
-                    rays.extend(
-                        hits.iter()
-                            .filter(|hit| scene.spheres[hit.sphere as usize].reflective > 0.0)
-                            .map(|hit| Ray {
-                                origin: hit.surface.point,
-                                direction: reflect_ray(hit.surface.view, hit.surface.normal),
-                                t_min: render.epsilon,
-                                t_max: f32::INFINITY,
-                                origin_sphere: secondary_origin(scene, hit.sphere),
-                            }),
-                    );
-                }
-                recording.reflection.extend_from_slice(&rays);
-                if !rays.is_empty() {
-                    recording.packet_counts[Kind::Reflection as usize] += 1;
-                }
-                if rays.is_empty() {
-                    break;
-                }
-            }
-        }
+    let mut row = vec![glam::Vec3::ZERO; scene.render.width as usize];
+    for y in 0..scene.render.height {
+        backend.trace_row(y, &mut row, &mut recording);
     }
     recording
 }
 
 /// Consecutive rays in packets of 8, the last one masked to the rays it holds.
-pub fn packets(kind: Kind, rays: &[Ray]) -> Vec<Ray8> {
+pub fn packets(kind: RayKind, rays: &[Ray]) -> Vec<Ray8> {
     rays.chunks(LANES)
         .map(|chunk| {
             // Idle lanes repeat the first ray, so they compute harmless numbers.
             let mut lanes = [chunk[0]; LANES];
             lanes[..chunk.len()].copy_from_slice(chunk);
             Ray8 {
-                active: first_lanes(chunk.len()),
+                active: Mask8::first_lanes(chunk.len()),
                 // Primary rays share the camera's origin; the packet backend uses its per-frame
                 // sphere offsets for them, and so must the replay.
-                from_camera: kind == Kind::Primary,
+                from_camera: kind == RayKind::Primary,
                 ..Ray8::from(lanes)
             }
         })
         .collect()
 }
 
-/// How many of `rays` hit a sphere (shadow rays: are blocked), through the scalar kernels.
-pub fn scalar_hits(kind: Kind, rays: &[Ray], spheres: &[Sphere]) -> u64 {
+/// How many of `rays` hit a sphere (shadow rays: are blocked), through the scalar geometry.
+pub fn scalar_hits(kind: RayKind, rays: &[Ray], geometry: &Geometry) -> u64 {
     let hits = match kind {
-        Kind::Shadow => rays
+        RayKind::Shadow => rays
             .iter()
-            .filter(|ray| occluded(black_box(ray), spheres))
+            .filter(|ray| geometry.occluded(black_box(ray)))
             .count(),
-        Kind::Primary | Kind::Reflection => rays
+        RayKind::Primary | RayKind::Reflection => rays
             .iter()
-            .filter(|ray| closest_intersection(black_box(ray), spheres).is_some())
+            .filter(|ray| geometry.closest_hit(black_box(ray)).is_some())
             .count(),
     };
     black_box(hits as u64)
 }
 
-/// The same count through the packet kernels, over [`packets`] of the rays.
-pub fn packet_hits(kind: Kind, packets: &[Ray8], spheres: &Spheres8) -> u64 {
+/// The same count through the packet geometry, over [`packets`] of the rays.
+pub fn packet_hits(kind: RayKind, packets: &[Ray8], geometry: &Geometry8) -> u64 {
     // The recording interleaves the lights' shadow rays, so one blocker hint serves them all.
     let mut last_blocker = 0;
     let hits = match kind {
-        Kind::Shadow => packets
+        RayKind::Shadow => packets
             .iter()
-            .map(|ray| count(occluded8(black_box(ray), spheres, &mut last_blocker) & ray.active))
+            .map(|ray| (geometry.occluded8(black_box(ray), &mut last_blocker) & ray.active).count())
             .sum(),
-        Kind::Primary | Kind::Reflection => packets
+        RayKind::Primary | RayKind::Reflection => packets
             .iter()
-            .map(|ray| count(closest_intersection8(black_box(ray), spheres).mask() & ray.active))
+            .map(|ray| (geometry.closest_hit8(black_box(ray)).mask() & ray.active).count())
             .sum(),
     };
     black_box(hits)
@@ -246,20 +171,22 @@ pub struct Replay {
     pub kinds: Vec<KindTiming>,
 }
 
-/// Replays `recording` through both backends on the calling thread: `warmup` untimed then
-/// `runs` timed passes per kind, alternating scalar and packet. Kinds without rays are left out;
-/// returns what finished if `stop` is raised.
+/// Replays `recording` through both backends' geometry over `bvh` on the calling thread:
+/// `warmup` untimed then `runs` timed passes per kind, alternating scalar and packet. Kinds
+/// without rays are left out; returns what finished if `stop` is raised.
 pub fn replay(
     scene: &Scene,
+    bvh: &Bvh,
     recording: &Recording,
     warmup: usize,
     runs: usize,
     stop: &AtomicBool,
     progress: &mut Progress,
 ) -> Replay {
-    let spheres = Spheres8::new(scene);
+    let geometry = Geometry::new(&scene.spheres, bvh);
+    let geometry8 = Geometry8::new(scene, bvh);
     let mut kinds = Vec::new();
-    'kinds: for kind in Kind::ALL {
+    'kinds: for kind in RayKind::ALL {
         let rays = recording.rays(kind);
         if rays.is_empty() {
             continue;
@@ -274,9 +201,9 @@ pub fn replay(
                     break 'kinds;
                 }
                 let (elapsed, found) = if side == 0 {
-                    time(|| scalar_hits(kind, rays, &scene.spheres))
+                    time(|| scalar_hits(kind, rays, &geometry))
                 } else {
-                    time(|| packet_hits(kind, &packed, &spheres))
+                    time(|| packet_hits(kind, &packed, &geometry8))
                 };
                 *pass_hits = found;
                 let backend = ["scalar", "packet"][side];
@@ -316,7 +243,7 @@ pub fn replay(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::{self, Backend};
+    use crate::render::{self, Accel, Backend};
     use crate::scene::{book, random::random_scene, RenderOverrides};
 
     #[test]
@@ -330,26 +257,34 @@ mod tests {
             book::reflections().with_overrides(&small),
             random_scene(9, 40, 29, 13, 4),
         ] {
-            let (_, stats) = render::render(&scene, Backend::Scalar);
-            let recorded = record(&scene).counts();
-            assert_eq!(
-                (recorded.primary, recorded.shadow, recorded.reflection),
-                (stats.rays.primary, stats.rays.shadow, stats.rays.reflection)
-            );
+            for accel in [Accel::None, Accel::Bvh] {
+                let (_, stats) = render::render(&scene, Backend::Scalar, accel);
+                let recorded = record(&scene, &render::build(&scene, accel).0).counts();
+                assert_eq!(
+                    (recorded.primary, recorded.shadow, recorded.reflection),
+                    (stats.rays.primary, stats.rays.shadow, stats.rays.reflection)
+                );
+            }
         }
     }
 
     #[test]
     fn both_backends_find_the_same_hits() {
         let scene = random_scene(4, 30, 21, 9, 2);
-        let recording = record(&scene);
-        let spheres = Spheres8::new(&scene);
-        for kind in Kind::ALL {
-            let rays = recording.rays(kind);
-            assert!(!rays.is_empty(), "{kind:?}");
-            let scalar = scalar_hits(kind, rays, &scene.spheres);
-            let packet = packet_hits(kind, &packets(kind, rays), &spheres);
-            assert_eq!(scalar, packet, "{kind:?}");
+        for accel in [Accel::None, Accel::Bvh] {
+            let (bvh, _) = render::build(&scene, accel);
+            let recording = record(&scene, &bvh);
+            let (geometry, geometry8) = (
+                Geometry::new(&scene.spheres, &bvh),
+                Geometry8::new(&scene, &bvh),
+            );
+            for kind in RayKind::ALL {
+                let rays = recording.rays(kind);
+                assert!(!rays.is_empty(), "{kind:?}");
+                let scalar = scalar_hits(kind, rays, &geometry);
+                let packet = packet_hits(kind, &packets(kind, rays), &geometry8);
+                assert_eq!(scalar, packet, "{kind:?} {accel:?}");
+            }
         }
     }
 
@@ -357,15 +292,15 @@ mod tests {
     fn lane_occupancy_counts_the_packets_a_render_traces() {
         // 37 pixels a row are 5 packets (4 full, one of 5 lanes): 37 / 5 = 7.4 lanes each.
         let scene = random_scene(2, 12, 37, 11, 3);
-        let recording = record(&scene);
-        assert_eq!(recording.packet_counts[Kind::Primary as usize], 5 * 11);
-        assert_eq!(recording.lanes_per_packet(Kind::Primary), 7.4);
-        for kind in [Kind::Shadow, Kind::Reflection] {
+        let recording = record(&scene, &Bvh::linear(&scene.spheres));
+        assert_eq!(recording.packet_counts[RayKind::Primary as usize], 5 * 11);
+        assert_eq!(recording.lanes_per_packet(RayKind::Primary), 7.4);
+        for kind in [RayKind::Shadow, RayKind::Reflection] {
             let lanes = recording.lanes_per_packet(kind);
             assert!((1.0..=8.0).contains(&lanes), "{kind:?}: {lanes}");
         }
         // A packet holds at most 8 rays of a kind, and a kind with rays has a packet.
-        for kind in Kind::ALL {
+        for kind in RayKind::ALL {
             let packets = recording.packet_counts[kind as usize] as usize;
             assert!(recording.rays(kind).len() <= 8 * packets, "{kind:?}");
             assert_eq!(recording.rays(kind).is_empty(), packets == 0, "{kind:?}");
@@ -374,10 +309,11 @@ mod tests {
 
     #[test]
     fn the_last_packet_is_masked_to_its_rays() {
-        let rays = record(&random_scene(1, 4, 11, 1, 0)).primary;
-        let packed = packets(Kind::Primary, &rays);
+        let scene = random_scene(1, 4, 11, 1, 0);
+        let rays = record(&scene, &Bvh::linear(&scene.spheres)).primary;
+        let packed = packets(RayKind::Primary, &rays);
         assert_eq!(packed.len(), 2);
-        assert_eq!(count(packed[1].active), 3);
+        assert_eq!(packed[1].active.count(), 3);
         assert_eq!(packed[1].lane(2), rays[10]);
     }
 }

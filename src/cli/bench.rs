@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use raypack::bench::{self, progress::Progress, sweep};
 
+use super::render::AccelArg;
 use super::{built_in, check_output_folder, load_file, stop_on_signals, OverrideArgs};
 use crate::{usage, Failure};
 
@@ -33,6 +34,10 @@ pub struct BenchArgs {
     /// Seed of the random scenes of a sphere sweep.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Acceleration structure of every render: bvh, none (the plain loop) or auto (the BVH
+    /// from 16 spheres up).
+    #[arg(long, value_enum, default_value_t = AccelArg::Auto)]
+    accel: AccelArg,
     /// Skip the trace-only replay (it keeps one frame's rays in memory).
     #[arg(long)]
     no_replay: bool,
@@ -81,6 +86,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         max_seconds: args.max_seconds,
         seed: args.seed,
         replay: !args.no_replay,
+        accel: args.accel.into(),
     };
     let plan = bench::Plan::new(&input.name, scene, config, &sweeps).map_err(usage)?;
     let estimate = plan.estimate()?;

@@ -12,7 +12,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use raypack::batch::{self, FrameSpec, Input, Job, OutputPattern, Rendered, Shard, Stop};
 use raypack::film;
-use raypack::render::{self, Backend, RenderStats};
+use raypack::render::{self, Accel, Backend, RenderStats};
 use raypack::scene::Scene;
 
 use super::{built_in, check_output_folder, load_file, stop_on_signals, OverrideArgs};
@@ -47,6 +47,10 @@ pub struct RenderArgs {
     /// Tracing backend.
     #[arg(long, value_enum, default_value_t = BackendArg::Packet)]
     backend: BackendArg,
+    /// Acceleration structure: a BVH built per frame, the plain loop over every sphere, or
+    /// auto (the BVH for scenes of 16 spheres or more). The image is the same, byte for byte.
+    #[arg(long, value_enum, default_value_t = AccelArg::Auto)]
+    accel: AccelArg,
     /// Print the figures of each image on stdout in this format.
     #[arg(long, value_enum)]
     stats: Option<StatsFormat>,
@@ -65,6 +69,26 @@ impl From<BackendArg> for Backend {
         match arg {
             BackendArg::Scalar => Backend::Scalar,
             BackendArg::Packet => Backend::Packet,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum AccelArg {
+    /// The BVH from 16 spheres up, the plain loop below.
+    Auto,
+    /// A bounding volume hierarchy over the spheres.
+    Bvh,
+    /// Every ray tests every sphere.
+    None,
+}
+
+impl From<AccelArg> for Accel {
+    fn from(arg: AccelArg) -> Accel {
+        match arg {
+            AccelArg::Auto => Accel::Auto,
+            AccelArg::Bvh => Accel::Bvh,
+            AccelArg::None => Accel::None,
         }
     }
 }
@@ -139,6 +163,7 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
     }
     let settings = batch::Settings {
         backend: Backend::from(args.backend),
+        accel: Accel::from(args.accel),
         overrides,
         keep_going: args.keep_going,
     };
@@ -333,8 +358,17 @@ fn summary_line(
     stats: &RenderStats,
 ) -> String {
     let rays = stats.rays;
+    let accel = &stats.accel;
+    let accel = match accel.accel {
+        Accel::Bvh => format!(
+            "BVH of {} nodes built in {:.3} s, ",
+            accel.nodes,
+            accel.build.as_secs_f64()
+        ),
+        _ => String::new(),
+    };
     format!(
-        "{}: {}x{} {} ({}) on {}: {} primary + {} shadow + {} reflection rays in {:.3} s, {:.1} Mrays/s",
+        "{}: {}x{} {} ({}) on {}: {accel}{} primary + {} shadow + {} reflection rays in {:.3} s, {:.1} Mrays/s",
         output.display(),
         scene.render.width,
         scene.render.height,
@@ -380,6 +414,10 @@ fn stats_json(
         "backend": backend.name(),
         "simd": simd_of(backend),
         "threads": threads,
+        "accel": stats.accel.accel.name(),
+        "build_seconds": stats.accel.build.as_secs_f64(),
+        "bvh_nodes": stats.accel.nodes,
+        "bvh_bytes": stats.accel.bytes,
         "seconds": stats.elapsed.as_secs_f64(),
         "rays_primary": stats.rays.primary,
         "rays_shadow": stats.rays.shadow,

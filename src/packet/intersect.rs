@@ -1,9 +1,10 @@
-//! IntersectRaySphere and ClosestIntersection for 8 rays at once: the scalar formulas, lane by
-//! lane, with masks and `select` where the scalar code branches.
+//! IntersectRaySphere for 8 rays at once: the scalar formulas, lane by lane, with masks and
+//! `select` where the scalar code branches. ClosestIntersection and the shadow test are
+//! [`super::geometry`].
 
-use super::lanes::{copysign, none, F32x8, Mask8, Vec3x8};
-use super::ray::{Hit8, Ray8};
-use super::soa::{offset_c8, SphereConstants, Spheres8};
+use super::lanes::{copysign, F32x8, Mask8, U32x8, Vec3x8};
+use super::ray::Ray8;
+use super::soa::{offset_c8, SphereConstants};
 
 /// `D.D` and its reciprocal, lane by lane (the scalar `direction_scale`).
 #[inline(always)]
@@ -12,22 +13,22 @@ pub fn direction_scale8(direction: Vec3x8) -> (F32x8, F32x8) {
     (a, F32x8::ONE / a)
 }
 
-/// The two roots of each lane's ray-sphere equation and the lanes where they exist, or `None`
-/// when no active lane comes near the sphere. `(a, inv_a)` is [`direction_scale8`].
+/// The two roots of each lane's ray-sphere equation and the lanes of `lanes` where they exist,
+/// or `None` when none of those comes near the sphere. `(a, inv_a)` is [`direction_scale8`].
 #[inline(always)]
 pub fn intersect_ray_sphere8(
     ray: &Ray8,
     (a, inv_a): (F32x8, F32x8),
     sphere: &SphereConstants,
-    index: usize,
+    lanes: Mask8,
 ) -> Option<(Mask8, F32x8, F32x8)> {
     let oc = ray.origin - Vec3x8::splat(sphere.center);
     let b = oc.dot(ray.direction);
-    let on_sphere = ray.origin_sphere.simd_eq(F32x8::splat(index as f32));
+    let on_sphere: Mask8 = ray.origin_sphere.simd_eq(U32x8::splat(sphere.id)).into();
     let closest_approach = oc - ray.direction * (b * inv_a);
     let discriminant =
         a * (F32x8::splat(sphere.radius_squared) - closest_approach.dot(closest_approach));
-    let hit = (!discriminant.simd_lt(F32x8::ZERO) | on_sphere) & ray.active;
+    let hit = (!Mask8::from(discriminant.simd_lt(F32x8::ZERO)) | on_sphere) & lanes;
     if !hit.any() {
         return None;
     }
@@ -48,57 +49,4 @@ pub fn intersect_ray_sphere8(
     let t1 = on_sphere.select(F32x8::ZERO, c) / q;
     let t2 = on_sphere.select(F32x8::splat(-2.0) * b, q) * inv_a;
     Some((hit, t1, t2))
-}
-
-/// The nearest sphere each active lane hits within `(t_min, t_max)`.
-pub fn closest_intersection8(ray: &Ray8, spheres: &Spheres8) -> Hit8 {
-    let a = direction_scale8(ray.direction);
-    let mut closest_sphere = F32x8::splat(-1.0);
-    let mut closest_t = ray.t_max;
-    for (index, sphere) in spheres.constants.iter().enumerate() {
-        let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, a, sphere, index) else {
-            continue;
-        };
-        let index_lanes = F32x8::splat(index as f32);
-        for t in [t1, t2] {
-            let closer = hit & ray.t_min.simd_lt(t) & t.simd_lt(closest_t);
-            closest_t = closer.select(t, closest_t);
-            closest_sphere = closer.select(index_lanes, closest_sphere);
-        }
-    }
-    Hit8 {
-        sphere: closest_sphere,
-        t: closest_t,
-    }
-}
-
-/// The active lanes whose ray is blocked within `(t_min, t_max)`: the shadow test. Stops as
-/// soon as every active lane is blocked. Sphere `*first` is tried first, and `*first` is left
-/// at the last sphere that blocked a lane: neighbouring packets tend to share their blocker, so
-/// trying it first lets a fully shadowed packet stop after one test.
-pub fn occluded8(ray: &Ray8, spheres: &Spheres8, first: &mut usize) -> Mask8 {
-    let a = direction_scale8(ray.direction);
-    let mut blocked = none();
-    let hint = (*first < spheres.len()).then_some(*first);
-    let order = hint
-        .into_iter()
-        .chain((0..spheres.len()).filter(|&i| Some(i) != hint));
-    for index in order {
-        let sphere = &spheres.constants[index];
-        let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, a, sphere, index) else {
-            continue;
-        };
-        let mut blocks = none();
-        for t in [t1, t2] {
-            blocks |= hit & ray.t_min.simd_lt(t) & t.simd_lt(ray.t_max);
-        }
-        if blocks.any() {
-            blocked |= blocks;
-            *first = index;
-        }
-        if !(ray.active & !blocked).any() {
-            break;
-        }
-    }
-    blocked
 }

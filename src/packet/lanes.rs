@@ -6,15 +6,131 @@
 //! `(x x' + y y') + z z'`), so a formula reads the same in both backends and rounds the same.
 
 use glam::Vec3;
-use std::ops::{Add, Mul, Neg, Sub};
+use std::ops::{Add, BitAnd, BitOr, BitOrAssign, Mul, Neg, Not, Sub};
 
-pub use wide::{f32x8 as F32x8, f64x8 as F64x8, i32x8 as I32x8};
+pub use wide::{f32x8 as F32x8, f64x8 as F64x8, i32x8 as I32x8, u32x8 as U32x8};
 
 /// Lanes in a packet.
 pub const LANES: usize = 8;
 
-/// A lane mask: an `F32x8` whose true lanes have every bit set (what comparisons return).
-pub type Mask8 = F32x8;
+/// A lane mask: which of a packet's 8 lanes a value or a step applies to.
+///
+/// Comparisons of `F32x8` and `U32x8` lanes give all-ones or all-zeros lanes of their own type;
+/// a `Mask8` holds those bits, so one mask can select floats, integers and vectors alike.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mask8(F32x8);
+
+impl Mask8 {
+    /// No lane.
+    pub const NONE: Mask8 = Mask8(F32x8::ZERO);
+
+    /// The first `n` lanes.
+    #[inline]
+    pub fn first_lanes(n: usize) -> Mask8 {
+        let lane = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+        lane.simd_lt(F32x8::splat(n as f32)).into()
+    }
+
+    /// Whether any lane is set.
+    #[inline]
+    pub fn any(self) -> bool {
+        self.0.any()
+    }
+
+    /// The lanes that are set, counted.
+    #[inline]
+    pub fn count(self) -> u64 {
+        u64::from(self.bits().count_ones())
+    }
+
+    /// Bit `i` set where lane `i` is.
+    #[inline]
+    pub fn bits(self) -> u32 {
+        self.0.to_bitmask()
+    }
+
+    /// Whether lane `lane` is set.
+    #[inline]
+    pub fn lane(self, lane: usize) -> bool {
+        self.bits() & (1 << lane) != 0
+    }
+
+    /// `if_true` in the set lanes, `if_false` elsewhere.
+    #[inline]
+    pub fn select(self, if_true: F32x8, if_false: F32x8) -> F32x8 {
+        self.0.select(if_true, if_false)
+    }
+
+    /// [`Mask8::select`] for integer lanes.
+    #[inline]
+    pub fn select_u32(self, if_true: U32x8, if_false: U32x8) -> U32x8 {
+        self.0.to_bits().select(if_true, if_false)
+    }
+}
+
+impl From<F32x8> for Mask8 {
+    /// The mask of a float comparison.
+    #[inline]
+    fn from(comparison: F32x8) -> Mask8 {
+        Mask8(comparison)
+    }
+}
+
+impl From<U32x8> for Mask8 {
+    /// The mask of an integer comparison.
+    #[inline]
+    fn from(comparison: U32x8) -> Mask8 {
+        Mask8(F32x8::from_bits(comparison))
+    }
+}
+
+impl From<I32x8> for Mask8 {
+    /// The mask of a signed integer comparison.
+    #[inline]
+    fn from(comparison: I32x8) -> Mask8 {
+        Mask8(F32x8::from_bits(wide::bytemuck::cast(comparison)))
+    }
+}
+
+/// The lanes where sphere id `a` is below `b`, compared as signed integers: ids stay below
+/// 2^31, and `NO_SPHERE` (`u32::MAX`) is -1 there, below every id, so nothing is ever below
+/// "no sphere" (and AVX2 compares signed integers in one instruction, unsigned ones in three).
+#[inline]
+pub fn id_below(a: U32x8, b: U32x8) -> Mask8 {
+    let (a, b): (I32x8, I32x8) = (wide::bytemuck::cast(a), wide::bytemuck::cast(b));
+    a.simd_lt(b).into()
+}
+
+impl BitAnd for Mask8 {
+    type Output = Mask8;
+    #[inline]
+    fn bitand(self, rhs: Mask8) -> Mask8 {
+        Mask8(self.0 & rhs.0)
+    }
+}
+
+impl BitOr for Mask8 {
+    type Output = Mask8;
+    #[inline]
+    fn bitor(self, rhs: Mask8) -> Mask8 {
+        Mask8(self.0 | rhs.0)
+    }
+}
+
+impl BitOrAssign for Mask8 {
+    #[inline]
+    fn bitor_assign(&mut self, rhs: Mask8) {
+        self.0 |= rhs.0;
+    }
+}
+
+impl Not for Mask8 {
+    type Output = Mask8;
+    #[inline]
+    fn not(self) -> Mask8 {
+        Mask8(!self.0)
+    }
+}
 
 /// The instruction set `F32x8` compiles to in this build.
 pub fn instruction_set() -> &'static str {
@@ -32,35 +148,6 @@ pub fn instruction_set() -> &'static str {
 /// Whether `F32x8` is a native 8-wide register in this build (false: two halves or emulated).
 pub fn native_width() -> bool {
     cfg!(target_feature = "avx")
-}
-
-/// True lanes of a mask, counted.
-#[inline]
-pub fn count(mask: Mask8) -> u64 {
-    u64::from(mask.to_bitmask().count_ones())
-}
-
-/// The all-false mask.
-#[inline]
-pub fn none() -> Mask8 {
-    F32x8::ZERO
-}
-
-/// The mask of the first `n` lanes.
-#[inline]
-pub fn first_lanes(n: usize) -> Mask8 {
-    let lane = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
-    lane.simd_lt(F32x8::splat(n as f32))
-}
-
-/// `table[indices[i]]` in lane `i`.
-#[inline(always)]
-pub fn gather(table: &[f32], indices: &[usize; LANES]) -> F32x8 {
-    let mut lanes = [0.0; LANES];
-    for (lane, &index) in lanes.iter_mut().zip(indices) {
-        *lane = table[index];
-    }
-    F32x8::new(lanes)
 }
 
 /// `magnitude` with the sign of `sign`, lane by lane (`f32::copysign`).
@@ -164,12 +251,6 @@ impl Vec3x8 {
     pub fn to_array(self) -> [Vec3; LANES] {
         let (x, y, z) = (self.x.to_array(), self.y.to_array(), self.z.to_array());
         std::array::from_fn(|i| Vec3::new(x[i], y[i], z[i]))
-    }
-
-    /// `table[indices[i]]` in lane `i`.
-    #[inline(always)]
-    pub fn gather(table: &[Vec3], indices: &[usize; LANES]) -> Vec3x8 {
-        Vec3x8::from_fn(|lane| table[indices[lane]])
     }
 
     #[inline]
@@ -278,10 +359,22 @@ mod tests {
 
     #[test]
     fn masks_count_and_select() {
-        assert_eq!(count(first_lanes(3)), 3);
-        assert_eq!(count(first_lanes(8)), 8);
-        assert_eq!(count(none()), 0);
-        let picked = first_lanes(2).select(F32x8::ONE, F32x8::ZERO).to_array();
+        assert_eq!(Mask8::first_lanes(3).count(), 3);
+        assert_eq!(Mask8::first_lanes(8).count(), 8);
+        assert_eq!(Mask8::NONE.count(), 0);
+        assert_eq!((!Mask8::first_lanes(3)).bits(), 0b1111_1000);
+        let picked = Mask8::first_lanes(2)
+            .select(F32x8::ONE, F32x8::ZERO)
+            .to_array();
         assert_eq!(picked, [1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let ids = U32x8::new([5, 6, 7, 8, 9, 10, 11, 12]);
+        let low: Mask8 = ids.simd_lt(U32x8::splat(7)).into();
+        assert_eq!(low.bits(), 0b11);
+        let picked = low.select_u32(U32x8::splat(1), U32x8::splat(2)).to_array();
+        assert_eq!(picked, [1, 1, 2, 2, 2, 2, 2, 2]);
+        assert!(low.lane(1) && !low.lane(2));
+        let below = id_below(ids, U32x8::new([6, 6, u32::MAX, 0, 10, 9, 12, 13]));
+        assert_eq!(below.bits(), 0b1101_0001);
+        assert_eq!(id_below(U32x8::splat(u32::MAX), ids).bits(), 0xff);
     }
 }

@@ -1,8 +1,11 @@
-//! Packets of 8 rays and their hits.
+//! Packets of 8 rays and their hits, and the observer that is told of every packet traced.
 
-use super::lanes::{first_lanes, F32x8, Mask8, Vec3x8, LANES};
-use crate::scalar::{Hit, Ray};
+use super::lanes::{F32x8, Mask8, U32x8, Vec3x8, LANES};
+use crate::scalar::{Hit, Ray, RayCounts, RayKind};
 use crate::scene::{Camera, Viewport};
+
+/// The sphere id of no sphere, in [`Ray8::origin_sphere`] and [`Hit8::sphere`] lanes.
+pub const NO_SPHERE: u32 = u32::MAX;
 
 /// Eight rays. Lanes outside `active` (past the image's right edge, or rays that stopped
 /// bouncing) are carried along and ignored: every result is masked with `active`.
@@ -12,17 +15,17 @@ pub struct Ray8 {
     pub direction: Vec3x8,
     pub t_min: F32x8,
     pub t_max: F32x8,
-    /// The sphere index each origin lies on, -1 for none (see `Ray::origin_sphere`).
-    pub origin_sphere: F32x8,
+    /// The sphere each origin lies on, [`NO_SPHERE`] for none (see `Ray::origin_sphere`).
+    pub origin_sphere: U32x8,
     pub active: Mask8,
     /// Every lane starts at the camera, whose sphere offsets are per-frame constants.
     pub from_camera: bool,
 }
 
-/// The closest hits of a packet: sphere index per lane, -1 where nothing was hit.
+/// The closest hits of a packet: the sphere per lane, [`NO_SPHERE`] where nothing was hit.
 #[derive(Debug, Clone, Copy)]
 pub struct Hit8 {
-    pub sphere: F32x8,
+    pub sphere: U32x8,
     pub t: F32x8,
 }
 
@@ -30,13 +33,13 @@ impl Hit8 {
     /// The lanes that hit something.
     #[inline]
     pub fn mask(&self) -> Mask8 {
-        self.sphere.simd_ge(F32x8::ZERO)
+        self.sphere.simd_ne(U32x8::splat(NO_SPHERE)).into()
     }
 
-    /// The sphere index of each lane, 0 where nothing was hit (safe to gather with).
+    /// The sphere of each lane, 0 where nothing was hit (safe to gather with).
     #[inline(always)]
     pub fn sphere_indices(&self) -> [usize; LANES] {
-        let spheres = self.sphere.max(F32x8::ZERO).round_int().to_array();
+        let spheres = self.mask().select_u32(self.sphere, U32x8::ZERO).to_array();
         let mut indices = [0; LANES];
         for (index, sphere) in indices.iter_mut().zip(spheres) {
             *index = sphere as usize;
@@ -47,8 +50,8 @@ impl Hit8 {
     /// Lane `lane` as a scalar hit.
     pub fn lane(&self, lane: usize) -> Option<Hit> {
         let sphere = self.sphere.to_array()[lane];
-        (sphere >= 0.0).then(|| Hit {
-            sphere: sphere as u32,
+        (sphere != NO_SPHERE).then(|| Hit {
+            sphere,
             t: self.t.to_array()[lane],
         })
     }
@@ -62,8 +65,8 @@ impl From<[Ray; LANES]> for Ray8 {
             direction: Vec3x8::from_array(rays.map(|r| r.direction)),
             t_min: F32x8::new(rays.map(|r| r.t_min)),
             t_max: F32x8::new(rays.map(|r| r.t_max)),
-            origin_sphere: F32x8::new(rays.map(|r| r.origin_sphere.map_or(-1.0, |s| s as f32))),
-            active: first_lanes(LANES),
+            origin_sphere: U32x8::new(rays.map(|r| r.origin_sphere.unwrap_or(NO_SPHERE))),
+            active: Mask8::first_lanes(LANES),
             from_camera: false,
         }
     }
@@ -104,7 +107,7 @@ impl Ray8 {
             },
             t_min: splat(camera.projection_plane),
             t_max: splat(f32::INFINITY),
-            origin_sphere: splat(-1.0),
+            origin_sphere: U32x8::splat(NO_SPHERE),
             active,
             from_camera: true,
         }
@@ -118,7 +121,21 @@ impl Ray8 {
             direction: self.direction.to_array()[lane],
             t_min: self.t_min.to_array()[lane],
             t_max: self.t_max.to_array()[lane],
-            origin_sphere: (sphere >= 0.0).then_some(sphere as u32),
+            origin_sphere: (sphere != NO_SPHERE).then_some(sphere),
         }
+    }
+}
+
+/// Told of every packet the packet tracer traces, as it traces it (the packet twin of
+/// [`crate::scalar::Observer`]): [`RayCounts`] counts the active lanes; the benchmark's recorder
+/// keeps the rays.
+pub trait Observer8 {
+    fn traced8(&mut self, kind: RayKind, ray: &Ray8);
+}
+
+impl Observer8 for RayCounts {
+    #[inline]
+    fn traced8(&mut self, kind: RayKind, ray: &Ray8) {
+        self.tally(kind, ray.active.count());
     }
 }

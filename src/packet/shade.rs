@@ -1,34 +1,35 @@
 //! ComputeLighting for 8 hit points at once: every light's terms in every lane, kept by mask
 //! where the scalar code would have taken the branch.
 
-use super::intersect::occluded8;
-use super::lanes::{count, from_bits, to_bits, F32x8, I32x8, Mask8, Vec3x8};
-use super::ray::Ray8;
-use super::soa::Spheres8;
-use crate::scene::{Light, Scene};
+use super::lanes::{from_bits, to_bits, F32x8, I32x8, Mask8, U32x8, Vec3x8};
+use super::ray::{Observer8, Ray8};
+use super::trace::{Frame8, Surface8};
+use crate::scalar::RayKind;
+use crate::scene::Light;
 
-/// The light intensity arriving at each lane's `point`, for the lanes in `lit`.
+/// The light intensity arriving at each lane's `surface`, for the lanes in `lit`.
 /// `specular` is each lane's sphere's Phong exponent, negative for matte; `last_blocker` holds,
-/// per light, the sphere to try first in its shadow test; `shadow_rays` counts one shadow ray
-/// per lane in `lit` and non-ambient light.
-#[allow(clippy::too_many_arguments)]
+/// per light, the sphere to try first in its shadow test; `observer` is told of each light's
+/// shadow packet.
 pub fn compute_lighting8(
-    scene: &Scene,
-    spheres: &Spheres8,
-    point: Vec3x8,
-    normal: Vec3x8,
-    view: Vec3x8,
+    frame: &Frame8,
+    surface: &Surface8,
     specular: F32x8,
-    origin_sphere: F32x8,
+    origin_sphere: U32x8,
     lit: Mask8,
     last_blocker: &mut [usize],
-    shadow_rays: &mut u64,
+    observer: &mut impl Observer8,
 ) -> F32x8 {
-    let has_specular = specular.simd_ge(F32x8::ZERO);
+    let Surface8 {
+        point,
+        normal,
+        view,
+    } = *surface;
+    let has_specular: Mask8 = specular.simd_ge(F32x8::ZERO).into();
     let mut intensity = F32x8::ZERO;
     let length_n = normal.length();
     let length_v = view.length();
-    for (light, last_blocker) in scene.lights.iter().zip(last_blocker) {
+    for (light, last_blocker) in frame.lights.iter().zip(last_blocker) {
         let (light_intensity, vec_l, t_max) = match *light {
             Light::Ambient { intensity: ambient } => {
                 intensity += F32x8::splat(ambient);
@@ -50,25 +51,25 @@ pub fn compute_lighting8(
         let light_intensity = F32x8::splat(light_intensity);
 
         let mut unblocked = lit;
-        if scene.render.shadows {
-            *shadow_rays += count(lit);
+        if frame.settings.shadows {
             let shadow_ray = Ray8 {
                 origin: point,
                 direction: vec_l,
-                t_min: F32x8::splat(scene.render.epsilon),
+                t_min: F32x8::splat(frame.settings.epsilon),
                 t_max,
                 origin_sphere,
                 active: lit,
                 from_camera: false,
             };
-            unblocked = lit & !occluded8(&shadow_ray, spheres, last_blocker);
+            observer.traced8(RayKind::Shadow, &shadow_ray);
+            unblocked = lit & !frame.geometry.occluded8(&shadow_ray, last_blocker);
             if !unblocked.any() {
                 continue;
             }
         }
 
         let n_dot_l = normal.dot(vec_l);
-        let diffuse = unblocked & n_dot_l.simd_gt(F32x8::ZERO);
+        let diffuse = unblocked & n_dot_l.simd_gt(F32x8::ZERO).into();
         intensity = diffuse.select(
             intensity + light_intensity * n_dot_l / (length_n * vec_l.length()),
             intensity,
@@ -78,7 +79,7 @@ pub fn compute_lighting8(
         if highlight.any() {
             let vec_r = reflect_ray8(vec_l, normal);
             let r_dot_v = vec_r.dot(view);
-            let highlight = highlight & r_dot_v.simd_gt(F32x8::ZERO);
+            let highlight = highlight & r_dot_v.simd_gt(F32x8::ZERO).into();
             intensity = highlight.select(
                 intensity + light_intensity * pow8(r_dot_v / (vec_r.length() * length_v), specular),
                 intensity,
@@ -101,7 +102,7 @@ pub fn pow8(x: F32x8, n: F32x8) -> F32x8 {
     let bits = to_bits(x);
     let exponent = F32x8::from_i32x8((bits >> 23) - I32x8::splat(127));
     let mantissa = from_bits((bits & I32x8::splat(0x007f_ffff)) | I32x8::splat(0x3f80_0000));
-    let halve = mantissa.simd_gt(splat(SQRT_2));
+    let halve = Mask8::from(mantissa.simd_gt(splat(SQRT_2)));
     let mantissa = halve.select(mantissa * splat(0.5), mantissa);
     let exponent = halve.select(exponent + splat(1.0), exponent);
 
@@ -113,7 +114,7 @@ pub fn pow8(x: F32x8, n: F32x8) -> F32x8 {
     let log2_x = exponent + splat(2.0) * s * series * splat(LOG2_E);
 
     let y = (n * log2_x).min(F32x8::ZERO);
-    let invisible = y.simd_lt(splat(-126.0));
+    let invisible = Mask8::from(y.simd_lt(splat(-126.0)));
     let k = y.round_ties_even();
     let z = (y - k) * splat(LN_2);
     let z2 = z * z;

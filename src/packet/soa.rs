@@ -2,10 +2,11 @@
 //! precomputed once per frame.
 //!
 //! A packet tests its 8 rays against one sphere at a time, broadcasting that sphere's
-//! constants into all lanes, so those are one record per sphere ([`SphereConstants`]), read in
-//! order. Shading needs, per lane, the sphere that lane hit: those attributes are 8-float
-//! records that a packet gathers with 8 loads and one transpose into structure-of-arrays lanes
-//! ([`Surface8`]).
+//! constants into all lanes, so those are one record per sphere ([`SphereConstants`]), stored
+//! in the tree's leaf order so that a leaf's spheres are read from consecutive memory. Shading
+//! needs, per lane, the sphere that lane hit: those attributes are 8-float records in scene
+//! order that a packet gathers with 8 loads and one transpose into structure-of-arrays lanes
+//! ([`Material8`]).
 
 use glam::{DVec3, Vec3};
 
@@ -14,14 +15,17 @@ use crate::scene::{Scene, Sphere};
 
 #[derive(Debug, Clone)]
 pub struct Spheres8 {
+    /// The intersection constants, in the tree's leaf order (`Bvh::order`).
     pub constants: Vec<SphereConstants>,
-    /// One shading record per sphere, in scene order ([`Surface8::gather`]).
-    pub surface: Vec<[f32; LANES]>,
+    /// One shading record per sphere, in scene order ([`Material8::gather`]).
+    pub materials: Vec<[f32; LANES]>,
 }
 
 /// What the intersection broadcasts of one sphere.
 #[derive(Debug, Clone, Copy)]
 pub struct SphereConstants {
+    /// The sphere's index in the scene.
+    pub id: u32,
     pub center: Vec3,
     /// `r^2`, rounded to f32 as the scalar code computes it.
     pub radius_squared: f32,
@@ -34,7 +38,7 @@ pub struct SphereConstants {
 
 /// The shading attributes of the spheres a packet's lanes hit.
 #[derive(Debug, Clone, Copy)]
-pub struct Surface8 {
+pub struct Material8 {
     pub center: Vec3x8,
     pub color: Vec3x8,
     /// The Phong exponent; negative (-1) for matte spheres.
@@ -42,17 +46,17 @@ pub struct Surface8 {
     pub reflective: F32x8,
 }
 
-impl Surface8 {
-    /// The record of each lane's sphere: `surfaces[indices[lane]]`.
+impl Material8 {
+    /// The record of each lane's sphere: `materials[indices[lane]]`.
     #[inline(always)]
-    pub fn gather(surfaces: &[[f32; LANES]], indices: &[usize; LANES]) -> Surface8 {
+    pub fn gather(materials: &[[f32; LANES]], indices: &[usize; LANES]) -> Material8 {
         // A plain loop: `array::map` is not always inlined in this hot path.
         let mut records = [F32x8::ZERO; LANES];
         for (record, &index) in records.iter_mut().zip(indices) {
-            *record = F32x8::new(surfaces[index]);
+            *record = F32x8::new(materials[index]);
         }
         let [cx, cy, cz, r, g, b, specular, reflective] = F32x8::transpose(records);
-        Surface8 {
+        Material8 {
             center: Vec3x8 {
                 x: cx,
                 y: cy,
@@ -66,22 +70,25 @@ impl Surface8 {
 }
 
 /// A sphere's shading record: centre, colour, Phong exponent (-1 = matte), reflectivity.
-fn surface_record(sphere: &Sphere) -> [f32; LANES] {
+fn material_record(sphere: &Sphere) -> [f32; LANES] {
     let (c, k) = (sphere.center, sphere.color);
     let specular = sphere.specular.unwrap_or(-1.0);
     [c.x, c.y, c.z, k.x, k.y, k.z, specular, sphere.reflective]
 }
 
 impl Spheres8 {
-    pub fn new(scene: &Scene) -> Spheres8 {
+    /// The spheres of `scene`, their intersection constants in the order `order` lists them
+    /// (a tree's leaf order, `Bvh::order`).
+    pub fn new(scene: &Scene, order: &[u32]) -> Spheres8 {
         let camera = Vec3x8::splat(scene.camera.position);
-        let constants = scene
-            .spheres
+        let constants = order
             .iter()
-            .map(|sphere| {
+            .map(|&id| {
+                let sphere = &scene.spheres[id as usize];
                 let center_f64 = sphere.center.as_dvec3();
                 let radius_squared_f64 = f64::from(sphere.radius) * f64::from(sphere.radius);
                 SphereConstants {
+                    id,
                     center: sphere.center,
                     radius_squared: sphere.radius * sphere.radius,
                     center_f64,
@@ -92,7 +99,7 @@ impl Spheres8 {
             .collect();
         Spheres8 {
             constants,
-            surface: scene.spheres.iter().map(surface_record).collect(),
+            materials: scene.spheres.iter().map(material_record).collect(),
         }
     }
 

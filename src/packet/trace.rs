@@ -7,13 +7,33 @@
 
 use glam::Vec3;
 
-use super::intersect::closest_intersection8;
-use super::lanes::{count, first_lanes, F32x8, Mask8, Vec3x8, LANES};
-use super::ray::Ray8;
+use super::geometry::Geometry8;
+use super::lanes::{F32x8, Mask8, U32x8, Vec3x8, LANES};
+use super::ray::{Observer8, Ray8, NO_SPHERE};
 use super::shade::{compute_lighting8, reflect_ray8};
-use super::soa::{Spheres8, Surface8};
-use crate::scalar::RayCounts;
-use crate::scene::{Scene, Viewport};
+use super::soa::Material8;
+use crate::accel::Bvh;
+use crate::scalar::RayKind;
+use crate::scene::{Camera, Light, RenderSettings, Scene, Viewport};
+
+/// What tracing a frame needs: the geometry, the lights and the render settings.
+#[derive(Debug, Clone)]
+pub struct Frame8<'a> {
+    pub geometry: Geometry8<'a>,
+    pub lights: &'a [Light],
+    pub settings: &'a RenderSettings,
+}
+
+impl<'a> Frame8<'a> {
+    /// `scene` traced through `bvh`, a tree over its spheres.
+    pub fn new(scene: &'a Scene, bvh: &'a Bvh) -> Frame8<'a> {
+        Frame8 {
+            geometry: Geometry8::new(scene, bvh),
+            lights: &scene.lights,
+            settings: &scene.render,
+        }
+    }
+}
 
 /// What one bounce level left for the back-to-front combination.
 #[derive(Debug, Clone, Copy)]
@@ -40,7 +60,7 @@ impl Scratch8 {
         let empty = Level8 {
             color: Vec3x8::ZERO,
             reflective: F32x8::ZERO,
-            bounced: F32x8::ZERO,
+            bounced: Mask8::NONE,
         };
         Scratch8 {
             levels: vec![empty; depth as usize + 1],
@@ -50,71 +70,66 @@ impl Scratch8 {
 }
 
 /// The colour seen along each active lane of `ray`, with up to `depth` reflection bounces.
-/// `scratch` is a [`Scratch8`] for at least `depth` and the scene's lights.
+/// `scratch` is a [`Scratch8`] for at least `depth` and the frame's lights; `observer` is told
+/// of every shadow and reflection packet this traces.
 pub fn trace_ray8(
-    scene: &Scene,
-    spheres: &Spheres8,
+    frame: &Frame8,
     ray: Ray8,
     depth: u32,
     scratch: &mut Scratch8,
-    counts: &mut RayCounts,
+    observer: &mut impl Observer8,
 ) -> Vec3x8 {
     let Scratch8 {
         levels,
         last_blocker,
     } = scratch;
-    let background = Vec3x8::splat(scene.render.background);
-    let epsilon = F32x8::splat(scene.render.epsilon);
+    let background = Vec3x8::splat(frame.settings.background);
+    let epsilon = F32x8::splat(frame.settings.epsilon);
     let mut ray = ray;
     let mut used = 0;
     for level in &mut levels[..=depth as usize] {
         used += 1;
-        let hit = closest_intersection8(&ray, spheres);
+        let hit = frame.geometry.closest_hit8(&ray);
         let hit_mask = hit.mask() & ray.active;
-        let mut bounced = F32x8::ZERO;
+        let mut bounced = Mask8::NONE;
         let mut color = background;
         let mut reflective = F32x8::ZERO;
         if hit_mask.any() {
-            let surface = Surface8::gather(&spheres.surface, &hit.sphere_indices());
-            let point = ray.origin + ray.direction * hit.t;
-            let normal = point - surface.center;
-            let normal = normal * (F32x8::ONE / normal.length());
-            let view = -ray.direction;
-            let origin_sphere = if scene.render.epsilon > 0.0 {
+            let material =
+                Material8::gather(&frame.geometry.spheres.materials, &hit.sphere_indices());
+            let surface = Surface8::of(&ray, hit.t, &material);
+            let origin_sphere = if frame.settings.epsilon > 0.0 {
                 hit.sphere
             } else {
-                F32x8::splat(-1.0)
+                U32x8::splat(NO_SPHERE)
             };
             let lighting = compute_lighting8(
-                scene,
-                spheres,
-                point,
-                normal,
-                view,
-                surface.specular,
+                frame,
+                &surface,
+                material.specular,
                 origin_sphere,
                 hit_mask,
                 last_blocker,
-                &mut counts.shadow,
+                observer,
             );
-            let local_color = surface.color * lighting;
+            let local_color = material.color * lighting;
             color = Vec3x8::select(hit_mask, local_color, background);
 
-            reflective = surface.reflective;
+            reflective = material.reflective;
             if used <= depth as usize {
-                bounced = hit_mask & reflective.simd_gt(F32x8::ZERO);
+                bounced = hit_mask & reflective.simd_gt(F32x8::ZERO).into();
             }
             if bounced.any() {
-                counts.reflection += count(bounced);
                 ray = Ray8 {
-                    origin: point,
-                    direction: reflect_ray8(view, normal),
+                    origin: surface.point,
+                    direction: reflect_ray8(surface.view, surface.normal),
                     t_min: epsilon,
                     t_max: F32x8::splat(f32::INFINITY),
                     origin_sphere,
                     active: bounced,
                     from_camera: false,
                 };
+                observer.traced8(RayKind::Reflection, &ray);
             }
         }
         *level = Level8 {
@@ -139,52 +154,69 @@ pub fn trace_ray8(
     })
 }
 
+/// Where each lane's ray meets its sphere (the scalar `Surface`, lane by lane).
+#[derive(Debug, Clone, Copy)]
+pub struct Surface8 {
+    pub point: Vec3x8,
+    /// The unit normal, as the book computes it (`N / |N|` as a multiplication by `1 / |N|`).
+    pub normal: Vec3x8,
+    /// `-D`: towards where the ray came from.
+    pub view: Vec3x8,
+}
+
+impl Surface8 {
+    /// The surface of each lane's sphere (`material.center`) at `t` along `ray`.
+    #[inline]
+    pub fn of(ray: &Ray8, t: F32x8, material: &Material8) -> Surface8 {
+        let point = ray.origin + ray.direction * t;
+        let normal = point - material.center;
+        Surface8 {
+            point,
+            normal: normal * (F32x8::ONE / normal.length()),
+            view: -ray.direction,
+        }
+    }
+}
+
 /// The packet backend as the render driver sees it.
 pub struct PacketBackend<'a> {
-    scene: &'a Scene,
-    spheres: Spheres8,
+    frame: Frame8<'a>,
+    camera: &'a Camera,
     viewport: Viewport,
 }
 
 impl<'a> PacketBackend<'a> {
-    pub fn new(scene: &'a Scene) -> Self {
+    /// The backend for `scene`, tracing through `bvh`, a tree over its spheres.
+    pub fn new(scene: &'a Scene, bvh: &'a Bvh) -> Self {
         let viewport = Viewport::new(&scene.camera, scene.render.width, scene.render.height);
         PacketBackend {
-            scene,
-            spheres: Spheres8::new(scene),
+            frame: Frame8::new(scene, bvh),
+            camera: &scene.camera,
             viewport,
         }
     }
 
-    /// Traces row `row` (0 = top) into `out`, 8 pixels per packet; the last packet of a row
-    /// whose width is not a multiple of 8 masks its missing lanes.
-    pub fn trace_row(&self, row: u32, out: &mut [Vec3]) -> RayCounts {
-        let mut counts = RayCounts::default();
-        let depth = self.scene.render.recursion_depth;
-        let mut scratch = Scratch8::new(depth, self.scene.lights.len());
+    /// Traces row `row` (0 = top) into `out`, 8 pixels per packet, telling `observer` of every
+    /// packet; the last packet of a row whose width is not a multiple of 8 masks its missing
+    /// lanes.
+    pub fn trace_row(&self, row: u32, out: &mut [Vec3], observer: &mut impl Observer8) {
+        let depth = self.frame.settings.recursion_depth;
+        let mut scratch = Scratch8::new(depth, self.frame.lights.len());
         for (packet, pixels) in (0u32..).zip(out.chunks_mut(LANES)) {
             // Lanes past the right edge trace real (off-image) directions, masked out.
-            let active = first_lanes(pixels.len());
+            let active = Mask8::first_lanes(pixels.len());
             let primary = Ray8::primary(
-                &self.scene.camera,
+                self.camera,
                 &self.viewport,
                 packet * LANES as u32,
                 row,
                 active,
             );
-            counts.primary += count(active);
-            let colors = trace_ray8(
-                self.scene,
-                &self.spheres,
-                primary,
-                depth,
-                &mut scratch,
-                &mut counts,
-            );
+            observer.traced8(RayKind::Primary, &primary);
+            let colors = trace_ray8(&self.frame, primary, depth, &mut scratch, observer);
             for (pixel, color) in pixels.iter_mut().zip(colors.to_array()) {
                 *pixel = color;
             }
         }
-        counts
     }
 }

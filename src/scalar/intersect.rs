@@ -1,4 +1,5 @@
-//! IntersectRaySphere and ClosestIntersection, in f32, numerically stable.
+//! IntersectRaySphere, in f32, numerically stable. ClosestIntersection and the shadow test,
+//! which call it for the spheres a ray may meet, are [`super::geometry`].
 //!
 //! The book solves `a t^2 + 2 b' t + c = 0` with the school formula in f64. In f32 that fails on
 //! the book's floor (radius 5000): `|OC|^2 - r^2` cancels at the 2.5e7 scale, so rays leaving the
@@ -11,12 +12,10 @@
 //!   as `q / a` and `c / q` with `q = -(b' + sign(b') sqrt(disc))`, so neither root subtracts
 //!   two nearly equal numbers.
 //!
-//! Selection is the book's: `t_min < t < t_max`, and only a strictly closer root replaces the
-//! current one, so of two equally close spheres the first listed wins.
 
 use glam::Vec3;
 
-use super::ray::{Hit, Ray};
+use super::ray::Ray;
 use crate::scene::Sphere;
 
 /// `|O - C|^2 - r^2`, computed in f64 from the f32 inputs: the difference and squares are exact
@@ -58,33 +57,4 @@ pub fn intersect_ray_sphere(
     }
     let q = -(b + discriminant.sqrt().copysign(b));
     Some((offset_c(ray.origin, sphere) / q, q * inv_a))
-}
-
-/// The nearest sphere the ray hits within `(t_min, t_max)`.
-pub fn closest_intersection(ray: &Ray, spheres: &[Sphere]) -> Option<Hit> {
-    let a = direction_scale(ray.direction);
-    let mut closest: Option<Hit> = None;
-    let mut closest_t = ray.t_max;
-    for (index, sphere) in (0u32..).zip(spheres) {
-        let Some((t1, t2)) = intersect_ray_sphere(ray, a, sphere, index) else {
-            continue;
-        };
-        for t in [t1, t2] {
-            if ray.t_min < t && t < closest_t {
-                closest_t = t;
-                closest = Some(Hit { sphere: index, t });
-            }
-        }
-    }
-    closest
-}
-
-/// Whether anything blocks the ray within `(t_min, t_max)`: the shadow test. The book asks
-/// ClosestIntersection; any hit gives the same answer, so this stops at the first.
-pub fn occluded(ray: &Ray, spheres: &[Sphere]) -> bool {
-    let a = direction_scale(ray.direction);
-    (0u32..).zip(spheres).any(|(index, sphere)| {
-        intersect_ray_sphere(ray, a, sphere, index)
-            .is_some_and(|(t1, t2)| [t1, t2].iter().any(|&t| ray.t_min < t && t < ray.t_max))
-    })
 }

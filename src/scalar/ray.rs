@@ -1,4 +1,4 @@
-//! Rays and hits, one at a time.
+//! Rays and hits, one at a time, and the observer that is told of every ray traced.
 
 use glam::Vec3;
 
@@ -35,6 +35,32 @@ pub struct Hit {
     pub t: f32,
 }
 
+/// The kinds of ray a render traces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RayKind {
+    Primary,
+    Shadow,
+    Reflection,
+}
+
+impl RayKind {
+    pub const ALL: [RayKind; 3] = [RayKind::Primary, RayKind::Shadow, RayKind::Reflection];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            RayKind::Primary => "primary",
+            RayKind::Shadow => "shadow",
+            RayKind::Reflection => "reflection",
+        }
+    }
+}
+
+/// Told of every ray the scalar tracer traces, as it traces it. [`RayCounts`] counts them; the
+/// benchmark's recorder keeps them.
+pub trait Observer {
+    fn traced(&mut self, kind: RayKind, ray: &Ray);
+}
+
 /// Rays traced, by kind. Both backends count the same rays: one primary ray per pixel, one
 /// shadow ray per hit and non-ambient light when shadows are on, one reflection ray per bounce.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -47,6 +73,23 @@ pub struct RayCounts {
 impl RayCounts {
     pub fn total(&self) -> u64 {
         self.primary + self.shadow + self.reflection
+    }
+
+    /// Adds `rays` rays of `kind`.
+    #[inline]
+    pub fn tally(&mut self, kind: RayKind, rays: u64) {
+        match kind {
+            RayKind::Primary => self.primary += rays,
+            RayKind::Shadow => self.shadow += rays,
+            RayKind::Reflection => self.reflection += rays,
+        }
+    }
+}
+
+impl Observer for RayCounts {
+    #[inline]
+    fn traced(&mut self, kind: RayKind, _ray: &Ray) {
+        self.tally(kind, 1);
     }
 }
 

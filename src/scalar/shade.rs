@@ -2,34 +2,37 @@
 
 use glam::Vec3;
 
-use super::intersect::occluded;
-use super::ray::Ray;
-use crate::scene::{Light, Scene};
+use super::ray::{Observer, Ray, RayKind};
+use super::trace::{Frame, Surface};
+use crate::scene::Light;
 
-/// The light intensity arriving at `point` (normal `normal`, seen along `view`), summed over the
-/// scene's lights in order, as the book's ComputeLighting does. `origin_sphere` is the sphere the
-/// point lies on, for its shadow rays; `shadow_rays` counts them.
+/// The light intensity arriving at `surface`, summed over the scene's lights in order, as the
+/// book's ComputeLighting does. `origin_sphere` is the sphere the surface belongs to, for its
+/// shadow rays; `observer` is told of each shadow ray.
 pub fn compute_lighting(
-    scene: &Scene,
-    point: Vec3,
-    normal: Vec3,
-    view: Vec3,
+    frame: &Frame,
+    surface: &Surface,
     specular: Option<f32>,
     origin_sphere: Option<u32>,
-    shadow_rays: &mut u64,
+    observer: &mut impl Observer,
 ) -> f32 {
+    let Surface {
+        point,
+        normal,
+        view,
+    } = *surface;
     let mut intensity = 0.0;
     let length_n = normal.length(); // 1 up to rounding; the book divides by it all the same
     let length_v = view.length();
-    for light in &scene.lights {
-        let Some(shadow_ray) = shadow_ray(scene, point, light, origin_sphere) else {
+    for light in frame.lights {
+        let Some(shadow_ray) = shadow_ray(frame, point, light, origin_sphere) else {
             // Ambient light reaches every point, unshadowed.
             intensity += light.intensity();
             continue;
         };
-        if scene.render.shadows {
-            *shadow_rays += 1;
-            if occluded(&shadow_ray, &scene.spheres) {
+        if frame.settings.shadows {
+            observer.traced(RayKind::Shadow, &shadow_ray);
+            if frame.geometry.occluded(&shadow_ray) {
                 continue;
             }
         }
@@ -56,7 +59,7 @@ pub fn compute_lighting(
 /// light, `L = direction` with `t_max = inf` for a directional one; none for ambient light.
 /// `origin_sphere` is the sphere `point` lies on.
 pub fn shadow_ray(
-    scene: &Scene,
+    frame: &Frame,
     point: Vec3,
     light: &Light,
     origin_sphere: Option<u32>,
@@ -69,7 +72,7 @@ pub fn shadow_ray(
     Some(Ray {
         origin: point,
         direction,
-        t_min: scene.render.epsilon,
+        t_min: frame.settings.epsilon,
         t_max,
         origin_sphere,
     })

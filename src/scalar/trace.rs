@@ -2,49 +2,57 @@
 
 use glam::Vec3;
 
-use super::intersect::closest_intersection;
-use super::ray::Ray;
-use super::ray::RayCounts;
+use super::geometry::Geometry;
+use super::ray::{Observer, Ray, RayKind};
 use super::shade::{compute_lighting, reflect_ray};
-use crate::scene::{Scene, Sphere, Viewport};
+use crate::accel::Bvh;
+use crate::scene::{Camera, Light, RenderSettings, Scene, Sphere, Viewport};
 
-/// The colour seen along `ray`, with up to `depth` further reflection bounces.
-pub fn trace_ray(scene: &Scene, ray: &Ray, depth: u32, counts: &mut RayCounts) -> Vec3 {
-    let Some(hit) = closest_intersection(ray, &scene.spheres) else {
-        return scene.render.background;
+/// What tracing a frame needs: the geometry, the lights and the render settings.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame<'a> {
+    pub geometry: Geometry<'a>,
+    pub lights: &'a [Light],
+    pub settings: &'a RenderSettings,
+}
+
+impl<'a> Frame<'a> {
+    /// `scene` traced through `bvh`, a tree over its spheres.
+    pub fn new(scene: &'a Scene, bvh: &'a Bvh) -> Frame<'a> {
+        Frame {
+            geometry: Geometry::new(&scene.spheres, bvh),
+            lights: &scene.lights,
+            settings: &scene.render,
+        }
+    }
+}
+
+/// The colour seen along `ray`, with up to `depth` further reflection bounces. `observer` is
+/// told of every shadow and reflection ray this traces.
+pub fn trace_ray(frame: &Frame, ray: &Ray, depth: u32, observer: &mut impl Observer) -> Vec3 {
+    let Some(hit) = frame.geometry.closest_hit(ray) else {
+        return frame.settings.background;
     };
-    let sphere = &scene.spheres[hit.sphere as usize];
+    let sphere = frame.geometry.sphere(hit.sphere);
 
-    let Surface {
-        point,
-        normal,
-        view,
-    } = Surface::of(ray, hit.t, sphere);
-    let origin_sphere = secondary_origin(scene, hit.sphere);
-    let lighting = compute_lighting(
-        scene,
-        point,
-        normal,
-        view,
-        sphere.specular,
-        origin_sphere,
-        &mut counts.shadow,
-    );
+    let surface = Surface::of(ray, hit.t, sphere);
+    let origin_sphere = secondary_origin(frame.settings, hit.sphere);
+    let lighting = compute_lighting(frame, &surface, sphere.specular, origin_sphere, observer);
     let local_color = sphere.color * lighting;
 
     let reflective = sphere.reflective;
     if depth == 0 || reflective <= 0.0 {
         return local_color;
     }
-    counts.reflection += 1;
     let reflected_ray = Ray {
-        origin: point,
-        direction: reflect_ray(view, normal),
-        t_min: scene.render.epsilon,
+        origin: surface.point,
+        direction: reflect_ray(surface.view, surface.normal),
+        t_min: frame.settings.epsilon,
         t_max: f32::INFINITY,
         origin_sphere,
     };
-    let reflected_color = trace_ray(scene, &reflected_ray, depth - 1, counts);
+    observer.traced(RayKind::Reflection, &reflected_ray);
+    let reflected_color = trace_ray(frame, &reflected_ray, depth - 1, observer);
     local_color * (1.0 - reflective) + reflected_color * reflective
 }
 
@@ -77,37 +85,42 @@ impl Surface {
 /// With `epsilon = 0` the scene asks for no self-intersection guard at all (the book's demo
 /// 04-eps0, which shows the shadow acne the guard exists to prevent), so the hint, which is part
 /// of that guard, is left out too and the rounding noise shows as it does in the book.
-pub fn secondary_origin(scene: &Scene, sphere: u32) -> Option<u32> {
-    (scene.render.epsilon > 0.0).then_some(sphere)
+pub fn secondary_origin(settings: &RenderSettings, sphere: u32) -> Option<u32> {
+    (settings.epsilon > 0.0).then_some(sphere)
 }
 
 /// The scalar backend as the render driver sees it.
 pub struct ScalarBackend<'a> {
-    scene: &'a Scene,
+    frame: Frame<'a>,
+    camera: &'a Camera,
     viewport: Viewport,
 }
 
 impl<'a> ScalarBackend<'a> {
-    pub fn new(scene: &'a Scene) -> Self {
+    /// The backend for `scene`, tracing through `bvh`, a tree over its spheres.
+    pub fn new(scene: &'a Scene, bvh: &'a Bvh) -> Self {
         let viewport = Viewport::new(&scene.camera, scene.render.width, scene.render.height);
-        ScalarBackend { scene, viewport }
+        ScalarBackend {
+            frame: Frame::new(scene, bvh),
+            camera: &scene.camera,
+            viewport,
+        }
     }
 
-    /// Traces row `row` (0 = top) into `out`, one pixel per element.
-    pub fn trace_row(&self, row: u32, out: &mut [Vec3]) -> RayCounts {
-        let mut counts = RayCounts::default();
-        let camera = &self.scene.camera;
+    /// Traces row `row` (0 = top) into `out`, one pixel per element, telling `observer` of
+    /// every ray.
+    pub fn trace_row(&self, row: u32, out: &mut [Vec3], observer: &mut impl Observer) {
+        let camera = self.camera;
         for (column, pixel) in (0u32..).zip(out.iter_mut()) {
             let direction = self.viewport.direction(column, row);
             let ray = Ray::primary(camera.position, direction, camera.projection_plane);
-            counts.primary += 1;
+            observer.traced(RayKind::Primary, &ray);
             *pixel = trace_ray(
-                self.scene,
+                &self.frame,
                 &ray,
-                self.scene.render.recursion_depth,
-                &mut counts,
+                self.frame.settings.recursion_depth,
+                observer,
             );
         }
-        counts
     }
 }

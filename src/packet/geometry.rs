@@ -1,0 +1,241 @@
+//! The spheres and the tree over them, 8 rays at a time: ClosestIntersection and the shadow
+//! test of [`crate::scalar::geometry`] for packets, with the same answers lane by lane.
+//!
+//! A packet walks the tree together: it descends into a box when any of its searching lanes
+//! enters it before that lane's own limit, nearer child first by a vote of its lanes, and tests
+//! a leaf's spheres for the lanes that entered the leaf. A lane that did not enter a box cannot
+//! find its answer there (culling is conservative, see the scalar twin), and a sphere tested
+//! for more lanes than need it changes nothing, because the closest hit is the lexicographic
+//! minimum of `(t, sphere index)` whatever the order and the number of tests.
+
+use std::ops::{ControlFlow, Range};
+
+use super::intersect::{direction_scale8, intersect_ray_sphere8};
+use super::lanes::{id_below, F32x8, Mask8, U32x8, Vec3x8};
+use super::ray::{Hit8, Ray8, NO_SPHERE};
+use super::soa::Spheres8;
+use crate::accel::{Bvh, Node, MAX_DEPTH};
+use crate::scalar::geometry::ROBUST_EXIT;
+use crate::scene::Scene;
+
+/// The spheres of a scene, in the packet layout, and a tree over them.
+#[derive(Debug, Clone)]
+pub struct Geometry8<'a> {
+    pub spheres: Spheres8,
+    bvh: &'a Bvh,
+}
+
+impl<'a> Geometry8<'a> {
+    /// `bvh` must be a tree over `scene`'s spheres ([`Bvh::linear`] for the plain loop).
+    pub fn new(scene: &Scene, bvh: &'a Bvh) -> Geometry8<'a> {
+        Geometry8 {
+            spheres: Spheres8::new(scene, &bvh.order),
+            bvh,
+        }
+    }
+
+    /// ClosestIntersection for each active lane: the nearest sphere within `(t_min, t_max)`,
+    /// the lower index of equally near ones.
+    pub fn closest_hit8(&self, ray: &Ray8) -> Hit8 {
+        let scale = direction_scale8(ray.direction);
+        let mut closest_sphere = U32x8::splat(NO_SPHERE);
+        let mut closest_t = ray.t_max;
+        self.traverse8(ray, |leaf, lanes| {
+            for sphere in &self.spheres.constants[leaf] {
+                let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, scale, sphere, lanes) else {
+                    continue;
+                };
+                let id = U32x8::splat(sphere.id);
+                for t in [t1, t2] {
+                    // (t, id) < (closest_t, closest_sphere); nothing ties with "no hit yet" at
+                    // t_max, since no id is below NO_SPHERE (see `id_below`).
+                    let tie = Mask8::from(t.simd_eq(closest_t)) & id_below(id, closest_sphere);
+                    let closer = Mask8::from(t.simd_lt(closest_t)) | tie;
+                    let closer = hit & Mask8::from(ray.t_min.simd_lt(t)) & closer;
+                    closest_t = closer.select(t, closest_t);
+                    closest_sphere = closer.select_u32(id, closest_sphere);
+                }
+            }
+            ControlFlow::Continue((ray.active, closest_t))
+        });
+        Hit8 {
+            sphere: closest_sphere,
+            t: closest_t,
+        }
+    }
+
+    /// The active lanes whose ray is blocked within `(t_min, t_max)`: the shadow test. Stops
+    /// as soon as every active lane is blocked. The sphere at leaf position `*first` is tried
+    /// first, and `*first` is left at the last sphere that blocked a lane: neighbouring packets
+    /// tend to share their blocker, so trying it first lets a fully shadowed packet stop after
+    /// one test.
+    pub fn occluded8(&self, ray: &Ray8, first: &mut usize) -> Mask8 {
+        let scale = direction_scale8(ray.direction);
+        let constants = &self.spheres.constants;
+        let hint = *first;
+        let mut blocked = Mask8::NONE;
+        let mut test = |position: usize, lanes: Mask8, blocked: &mut Mask8| {
+            let Some((hit, t1, t2)) =
+                intersect_ray_sphere8(ray, scale, &constants[position], lanes)
+            else {
+                return;
+            };
+            let mut blocks = Mask8::NONE;
+            for t in [t1, t2] {
+                blocks |= hit & Mask8::from(ray.t_min.simd_lt(t)) & t.simd_lt(ray.t_max).into();
+            }
+            if blocks.any() {
+                *blocked |= blocks;
+                *first = position;
+            }
+        };
+        if hint < constants.len() {
+            test(hint, ray.active, &mut blocked);
+        }
+        let searching = ray.active & !blocked;
+        if !searching.any() {
+            return blocked;
+        }
+        self.traverse8(
+            &Ray8 {
+                active: searching,
+                ..*ray
+            },
+            |leaf, lanes| {
+                for position in leaf {
+                    if position != hint {
+                        test(position, lanes & !blocked, &mut blocked);
+                    }
+                }
+                let searching = ray.active & !blocked;
+                if searching.any() {
+                    ControlFlow::Continue((searching, ray.t_max))
+                } else {
+                    ControlFlow::Break(())
+                }
+            },
+        );
+        blocked
+    }
+
+    /// Calls `leaf` with the positions (in leaf order) of the spheres of every leaf whose box a
+    /// searching lane may pass through between its `t_min` and its limit, and the lanes that do; `leaf` returns the lanes
+    /// still searching and their new limits, or `Break` to stop. The active lanes of `ray`
+    /// search at first, up to `t_max`. A tree that is a single leaf is the plain loop: no box
+    /// is tested.
+    #[inline(always)]
+    fn traverse8(
+        &self,
+        ray: &Ray8,
+        mut leaf: impl FnMut(Range<usize>, Mask8) -> ControlFlow<(), (Mask8, F32x8)>,
+    ) {
+        let nodes = &self.bvh.nodes;
+        let Some(mut node) = nodes.first() else {
+            return;
+        };
+        let probe = BoxProbe8::new(ray);
+        let (mut searching, mut limit) = (ray.active, ray.t_max);
+        let mut lanes = searching;
+        // The farther children still to visit: node, lanes that entered it, their entry.
+        let mut stack = [(0u32, Mask8::NONE, F32x8::ZERO); MAX_DEPTH];
+        let mut pending = 0;
+        loop {
+            if node.count > 0 {
+                let first = node.first as usize;
+                match leaf(first..first + node.count as usize, lanes) {
+                    ControlFlow::Break(()) => return,
+                    ControlFlow::Continue(still) => (searching, limit) = still,
+                }
+            } else {
+                let left = node.first as usize;
+                let (left_lanes, left_entry) = probe.entry(&nodes[left], searching, limit);
+                let (right_lanes, right_entry) = probe.entry(&nodes[left + 1], searching, limit);
+                let next = match (left_lanes.any(), right_lanes.any()) {
+                    (true, true) => {
+                        let both = left_lanes & right_lanes;
+                        let left_nearer = both & left_entry.simd_le(right_entry).into();
+                        let far = if 2 * left_nearer.count() >= both.count() {
+                            stack[pending] = (left as u32 + 1, right_lanes, right_entry);
+                            Some((left, left_lanes))
+                        } else {
+                            stack[pending] = (left as u32, left_lanes, left_entry);
+                            Some((left + 1, right_lanes))
+                        };
+                        pending += 1;
+                        far
+                    }
+                    (true, false) => Some((left, left_lanes)),
+                    (false, true) => Some((left + 1, right_lanes)),
+                    (false, false) => None,
+                };
+                if let Some((child, child_lanes)) = next {
+                    node = &nodes[child];
+                    lanes = child_lanes;
+                    continue;
+                }
+            }
+            // Back to the nearest pending box that some lane still needs.
+            loop {
+                if pending == 0 {
+                    return;
+                }
+                pending -= 1;
+                let (index, entered, entry) = stack[pending];
+                let live = entered & searching & entry.simd_le(limit).into();
+                if live.any() {
+                    node = &nodes[index as usize];
+                    lanes = live;
+                    break;
+                }
+            }
+        }
+    }
+}
+
+/// What every box test of one packet shares (the scalar `BoxProbe`, lane by lane).
+#[derive(Debug, Clone, Copy)]
+struct BoxProbe8 {
+    origin: Vec3x8,
+    inverse_direction: Vec3x8,
+    t_min: F32x8,
+}
+
+impl BoxProbe8 {
+    #[inline(always)]
+    fn new(ray: &Ray8) -> BoxProbe8 {
+        let one = F32x8::ONE;
+        let d = ray.direction;
+        BoxProbe8 {
+            origin: ray.origin,
+            inverse_direction: Vec3x8 {
+                x: one / d.x,
+                y: one / d.y,
+                z: one / d.z,
+            },
+            t_min: ray.t_min,
+        }
+    }
+
+    /// The lanes of `lanes` that are inside `node`'s box anywhere between their `t_min` and
+    /// `limit` (both included), and the distance at which each enters it. Slabs whose
+    /// distances are NaN may go either way, as in the scalar test. `fast_min`/`fast_max` are
+    /// `minps`/`maxps` here; their NaN rule is one of those either ways.
+    #[inline(always)]
+    fn entry(&self, node: &Node, lanes: Mask8, limit: F32x8) -> (Mask8, F32x8) {
+        let slab = |low: f32, high: f32, origin: F32x8, inverse: F32x8| {
+            let to_low = (F32x8::splat(low) - origin) * inverse;
+            let to_high = (F32x8::splat(high) - origin) * inverse;
+            (to_low.fast_min(to_high), to_low.fast_max(to_high))
+        };
+        let (o, inv) = (self.origin, self.inverse_direction);
+        let (near_x, far_x) = slab(node.min.x, node.max.x, o.x, inv.x);
+        let (near_y, far_y) = slab(node.min.y, node.max.y, o.y, inv.y);
+        let (near_z, far_z) = slab(node.min.z, node.max.z, o.z, inv.z);
+        let near = near_x
+            .fast_max(near_y)
+            .fast_max(near_z.fast_max(self.t_min));
+        let far = far_x.fast_min(far_y).fast_min(far_z) * F32x8::splat(ROBUST_EXIT);
+        let far = far.fast_min(limit);
+        (lanes & near.simd_le(far).into(), near)
+    }
+}
