@@ -10,6 +10,8 @@
 
 use std::ops::{ControlFlow, Range};
 
+use arrayvec::ArrayVec;
+
 use super::intersect::{direction_scale8, intersect_ray_sphere8};
 use super::lanes::{id_below, F32x8, Mask8, U32x8, Vec3x8};
 use super::ray::{Hit8, Ray8, NO_SPHERE};
@@ -136,9 +138,9 @@ impl<'a> Geometry8<'a> {
         let probe = BoxProbe8::new(ray);
         let (mut searching, mut limit) = (ray.active, ray.t_max);
         let mut lanes = searching;
-        // The farther children still to visit: node, lanes that entered it, their entry.
-        let mut stack = [(0u32, Mask8::NONE, F32x8::ZERO); MAX_DEPTH];
-        let mut pending = 0;
+        // The farther children still to visit: node, lanes that entered it, their entry (an
+        // ArrayVec: no allocation, and nothing to initialise up front).
+        let mut pending = ArrayVec::<(u32, Mask8, F32x8), MAX_DEPTH>::new();
         loop {
             if node.count > 0 {
                 let first = node.first as usize;
@@ -154,15 +156,13 @@ impl<'a> Geometry8<'a> {
                     (true, true) => {
                         let both = left_lanes & right_lanes;
                         let left_nearer = both & left_entry.simd_le(right_entry).into();
-                        let far = if 2 * left_nearer.count() >= both.count() {
-                            stack[pending] = (left as u32 + 1, right_lanes, right_entry);
+                        if 2 * left_nearer.count() >= both.count() {
+                            pending.push((left as u32 + 1, right_lanes, right_entry));
                             Some((left, left_lanes))
                         } else {
-                            stack[pending] = (left as u32, left_lanes, left_entry);
+                            pending.push((left as u32, left_lanes, left_entry));
                             Some((left + 1, right_lanes))
-                        };
-                        pending += 1;
-                        far
+                        }
                     }
                     (true, false) => Some((left, left_lanes)),
                     (false, true) => Some((left + 1, right_lanes)),
@@ -176,11 +176,9 @@ impl<'a> Geometry8<'a> {
             }
             // Back to the nearest pending box that some lane still needs.
             loop {
-                if pending == 0 {
+                let Some((index, entered, entry)) = pending.pop() else {
                     return;
-                }
-                pending -= 1;
-                let (index, entered, entry) = stack[pending];
+                };
                 let live = entered & searching & entry.simd_le(limit).into();
                 if live.any() {
                     node = &nodes[index as usize];

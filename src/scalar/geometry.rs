@@ -14,6 +14,7 @@
 
 use std::ops::{ControlFlow, Range};
 
+use arrayvec::ArrayVec;
 use glam::Vec3;
 
 use super::intersect::{direction_scale, intersect_ray_sphere};
@@ -103,9 +104,9 @@ impl<'a> Geometry<'a> {
         };
         let probe = BoxProbe::new(ray);
         let mut limit = ray.t_max;
-        // The farther children still to visit, with the distance at which the ray enters them.
-        let mut stack = [(0u32, 0.0f32); MAX_DEPTH];
-        let mut pending = 0;
+        // The farther children still to visit, with the distance at which the ray enters them
+        // (an ArrayVec: no allocation, and nothing to initialise up front).
+        let mut pending = ArrayVec::<(u32, f32), MAX_DEPTH>::new();
         loop {
             if node.count > 0 {
                 let first = node.first as usize;
@@ -126,8 +127,7 @@ impl<'a> Geometry<'a> {
                         } else {
                             (left + 1, left, near)
                         };
-                        stack[pending] = (far_child as u32, far_entry);
-                        pending += 1;
+                        pending.push((far_child as u32, far_entry));
                         Some(near_child)
                     }
                     (Some(_), None) => Some(left),
@@ -141,11 +141,9 @@ impl<'a> Geometry<'a> {
             }
             // Back to the nearest pending box that the limit has not moved in front of.
             loop {
-                if pending == 0 {
+                let Some((index, entry)) = pending.pop() else {
                     return;
-                }
-                pending -= 1;
-                let (index, entry) = stack[pending];
+                };
                 if entry <= limit {
                     node = &nodes[index as usize];
                     break;
