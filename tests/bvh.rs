@@ -133,7 +133,8 @@ fn scene(seed: u64) -> (String, Scene) {
                             rng.range(-1.0, 5.0),
                             rng.range(2.0, 60.0),
                         );
-                        spheres.push(sphere(&mut rng, center, rng.range(0.01, 0.3)));
+                        let radius = rng.range(0.01, 0.3);
+                        spheres.push(sphere(&mut rng, center, radius));
                     }
                     spheres.truncate(count);
                     "huge around small"
