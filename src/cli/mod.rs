@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod check;
+pub mod cpu;
 pub mod diff;
 pub mod render;
 
