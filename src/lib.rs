@@ -8,6 +8,8 @@
 //! * [`packet`] traces 8 rays at once (`wide::f32x8`) against structure-of-arrays spheres. Its
 //!   files and functions are the scalar ones with the suffix `8`, so
 //!   `diff src/scalar/trace.rs src/packet/trace.rs` reads as the story of the vectorisation.
+//! * [`accel`] is the bounding volume hierarchy over the spheres (binned SAH, parallel and
+//!   deterministic), with boxes padded so that culling never changes a pixel.
 //! * [`render`] is the one pixel driver: it hands rows of pixels to either backend through rayon
 //!   and counts rays by kind.
 //! * [`film`] turns the f32 framebuffer into 8-bit pixels (the browser canvas's clamp and
@@ -21,6 +23,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod accel;
 pub mod batch;
 pub mod bench;
 pub mod error;

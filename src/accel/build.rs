@@ -1,0 +1,506 @@
+//! The binned SAH builder.
+//!
+//! Each node's spheres are binned by their box centres into `bins` equal slices of the centres'
+//! bounds along each axis; the split plane is the bin boundary of least SAH cost
+//! (`area(left) * count(left) + area(right) * count(right)`) over the three axes. A node of at
+//! most `max_leaf` spheres is a leaf; a larger one is always split, in the middle of its range
+//! when every centre is the same point and no plane can separate them, so no leaf ever holds
+//! more than `max_leaf`.
+//!
+//! The spheres' boxes and indices are partitioned in place, so every subtree owns a contiguous
+//! range of [`Bvh::order`]. Subtrees of a few thousand spheres and more are built in parallel
+//! (`rayon::join`), each into its own node list ([`Part`]); one final pass lays the parts out in
+//! depth-first order, which is exactly the order a single-threaded build produces. Nothing the
+//! tree depends on is decided by scheduling (binning sums are exact: min, max and integer
+//! counts), so the bytes are the same on any number of threads.
+
+use glam::{UVec3, Vec3, Vec3A};
+use rayon::prelude::*;
+
+use super::{
+    origin_reach, ray_origin_bounds, sphere_bounds, Aabb, BuildOptions, Bvh, Node, MAX_BINS,
+};
+use crate::scene::Sphere;
+
+/// Below this many spheres a subtree is built on the current thread: a fork costs more than it
+/// saves.
+const PARALLEL_SUBTREE: usize = 4096;
+/// From this many spheres up, a pass over a node's spheres (binning, bounds) is itself split
+/// across threads, in chunks of [`PASS_CHUNK`].
+const PARALLEL_PASS: usize = 1 << 16;
+const PASS_CHUNK: usize = 1 << 14;
+
+/// A node of a tree not yet laid out, as a stand-in for a slot that is filled later.
+const UNFILLED: Node = Node {
+    min: Vec3::ZERO,
+    first: 0,
+    max: Vec3::ZERO,
+    count: 0,
+};
+
+pub(super) fn build(spheres: &[Sphere], camera: Vec3, options: &BuildOptions) -> Bvh {
+    assert!(
+        options.max_leaf >= 1,
+        "BuildOptions::max_leaf must be at least 1"
+    );
+    assert!(
+        (2..=MAX_BINS).contains(&options.bins),
+        "BuildOptions::bins must be in 2..={MAX_BINS}, not {}",
+        options.bins
+    );
+    let count = u32::try_from(spheres.len()).expect("fewer than 2^32 spheres");
+    let mut order: Vec<u32> = (0..count).collect();
+    if spheres.is_empty() {
+        return Bvh {
+            nodes: Vec::new(),
+            order,
+        };
+    }
+    let origins = ray_origin_bounds(spheres, camera);
+    let mut boxes: Vec<Box3> = spheres
+        .par_iter()
+        .map(|sphere| Box3::from(sphere_bounds(sphere, origin_reach(&origins, sphere.center))))
+        .collect();
+    let extent = Extent::of(&boxes);
+    let builder = Builder {
+        max_leaf: options.max_leaf as usize,
+        bins: options.bins,
+    };
+    let part = builder.build_part(NodeSpheres {
+        boxes: &mut boxes,
+        indices: &mut order,
+        begin: 0,
+        extent,
+    });
+    let mut nodes = Vec::with_capacity(part.node_count());
+    nodes.push(UNFILLED);
+    part.lay_out(&mut nodes, 0);
+    Bvh { nodes, order }
+}
+
+/// A box in SIMD lanes, for the builder's inner loops.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Box3 {
+    min: Vec3A,
+    max: Vec3A,
+}
+
+impl Box3 {
+    const EMPTY: Box3 = Box3 {
+        min: Vec3A::INFINITY,
+        max: Vec3A::NEG_INFINITY,
+    };
+
+    fn union(self, other: Box3) -> Box3 {
+        Box3 {
+            min: self.min.min(other.min),
+            max: self.max.max(other.max),
+        }
+    }
+
+    fn grow(&mut self, point: Vec3A) {
+        self.min = self.min.min(point);
+        self.max = self.max.max(point);
+    }
+
+    fn centre(&self) -> Vec3A {
+        0.5 * (self.min + self.max)
+    }
+
+    /// The surface area of a box that is not empty.
+    fn area(&self) -> f32 {
+        let e = self.max - self.min;
+        2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
+    }
+}
+
+impl From<Aabb> for Box3 {
+    fn from(b: Aabb) -> Box3 {
+        Box3 {
+            min: b.min.into(),
+            max: b.max.into(),
+        }
+    }
+}
+
+impl From<Box3> for Aabb {
+    fn from(b: Box3) -> Aabb {
+        Aabb {
+            min: b.min.into(),
+            max: b.max.into(),
+        }
+    }
+}
+
+/// What a node needs to know of its spheres before splitting them: the union of their boxes
+/// (the node's box) and the bounds of their centres (where the bins go).
+#[derive(Debug, Clone, Copy)]
+struct Extent {
+    bounds: Box3,
+    centres: Box3,
+}
+
+impl Extent {
+    const EMPTY: Extent = Extent {
+        bounds: Box3::EMPTY,
+        centres: Box3::EMPTY,
+    };
+
+    fn add(&mut self, sphere: &Box3) {
+        self.bounds = self.bounds.union(*sphere);
+        self.centres.grow(sphere.centre());
+    }
+
+    fn union(self, other: Extent) -> Extent {
+        Extent {
+            bounds: self.bounds.union(other.bounds),
+            centres: self.centres.union(other.centres),
+        }
+    }
+
+    fn of(boxes: &[Box3]) -> Extent {
+        pass(
+            boxes,
+            |chunk| {
+                let mut extent = Extent::EMPTY;
+                chunk.iter().for_each(|b| extent.add(b));
+                extent
+            },
+            || Extent::EMPTY,
+            Extent::union,
+        )
+    }
+}
+
+/// One pass over `boxes`: `visit` on chunks, results combined with `merge`; split across
+/// threads for large nodes. `merge` must be exact (min, max, integer sums) and `identity` its
+/// identity, so that how the chunks are combined cannot change the result.
+fn pass<T: Send>(
+    boxes: &[Box3],
+    visit: impl Fn(&[Box3]) -> T + Sync,
+    identity: impl Fn() -> T + Sync,
+    merge: impl Fn(T, T) -> T + Sync,
+) -> T {
+    if boxes.len() < PARALLEL_PASS {
+        visit(boxes)
+    } else {
+        boxes
+            .par_chunks(PASS_CHUNK)
+            .map(&visit)
+            .reduce(&identity, &merge)
+    }
+}
+
+/// Maps box centres to bins: `bins` equal slices of the centres' bounds along each axis.
+#[derive(Debug, Clone, Copy)]
+struct Binning {
+    origin: Vec3A,
+    /// Bins per unit length; 0 along an axis where every centre is the same.
+    scale: Vec3A,
+    last: u32,
+}
+
+impl Binning {
+    fn new(centres: &Box3, bins: u32) -> Binning {
+        let extent = centres.max - centres.min;
+        Binning {
+            origin: centres.min,
+            scale: Vec3A::select(
+                extent.cmpgt(Vec3A::ZERO),
+                Vec3A::splat(bins as f32) / extent,
+                Vec3A::ZERO,
+            ),
+            last: bins - 1,
+        }
+    }
+
+    /// The bin of `centre` along each axis. Casts saturate (NaN, from `0 * inf` when the
+    /// extent is tiny, goes to 0), and the top face goes in the last bin.
+    fn bin(&self, centre: Vec3A) -> UVec3 {
+        ((centre - self.origin) * self.scale)
+            .as_uvec3()
+            .min(UVec3::splat(self.last))
+    }
+}
+
+/// Per axis and bin: the union of the boxes whose centre falls in it, and their number.
+#[derive(Clone)]
+struct Bins {
+    bounds: [[Box3; MAX_BINS as usize]; 3],
+    counts: [[u32; MAX_BINS as usize]; 3],
+}
+
+impl Bins {
+    fn empty() -> Bins {
+        Bins {
+            bounds: [[Box3::EMPTY; MAX_BINS as usize]; 3],
+            counts: [[0; MAX_BINS as usize]; 3],
+        }
+    }
+
+    fn of(boxes: &[Box3], binning: &Binning) -> Bins {
+        let mut bins = Bins::empty();
+        for b in boxes {
+            let bin = binning.bin(b.centre()).to_array();
+            for (axis, &bin) in bin.iter().enumerate() {
+                let slot = bin as usize;
+                bins.bounds[axis][slot] = bins.bounds[axis][slot].union(*b);
+                bins.counts[axis][slot] += 1;
+            }
+        }
+        bins
+    }
+
+    fn merge(mut self, other: Bins) -> Bins {
+        for axis in 0..3 {
+            for slot in 0..MAX_BINS as usize {
+                self.bounds[axis][slot] = self.bounds[axis][slot].union(other.bounds[axis][slot]);
+                self.counts[axis][slot] += other.counts[axis][slot];
+            }
+        }
+        self
+    }
+}
+
+/// A split plane: spheres whose centre's bin along `axis` is below `bin` go left.
+#[derive(Debug, Clone, Copy)]
+struct Plane {
+    binning: Binning,
+    axis: usize,
+    bin: u32,
+}
+
+impl Plane {
+    fn goes_left(&self, sphere: &Box3) -> bool {
+        self.binning.bin(sphere.centre()).to_array()[self.axis] < self.bin
+    }
+}
+
+struct Builder {
+    max_leaf: usize,
+    bins: u32,
+}
+
+/// A subtree built on one thread, or a fork whose two halves were built in parallel.
+enum Part {
+    /// Nodes in depth-first order, `nodes[0]` the subtree's root; child indices are local.
+    Subtree(Vec<Node>),
+    Fork {
+        bounds: Aabb,
+        children: Box<(Part, Part)>,
+    },
+}
+
+impl Part {
+    fn node_count(&self) -> usize {
+        match self {
+            Part::Subtree(nodes) => nodes.len(),
+            Part::Fork { children, .. } => 1 + children.0.node_count() + children.1.node_count(),
+        }
+    }
+
+    /// Writes this part's root at `slot` of `nodes` and appends the rest, depth first, with
+    /// the child indices moved to where they land.
+    fn lay_out(self, nodes: &mut Vec<Node>, slot: usize) {
+        match self {
+            Part::Subtree(subtree) => {
+                // Local index i >= 1 lands at offset + i - 1; the local root (0) at `slot`.
+                let offset = index(nodes.len()) - 1;
+                let relocated = |mut node: Node| {
+                    if !node.is_leaf() {
+                        node.first += offset;
+                    }
+                    node
+                };
+                let (root, rest) = subtree.split_first().expect("a subtree has a root");
+                nodes[slot] = relocated(*root);
+                nodes.extend(rest.iter().copied().map(relocated));
+            }
+            Part::Fork { bounds, children } => {
+                let pair = nodes.len();
+                nodes[slot] = Node::interior(bounds, index(pair));
+                nodes.extend([UNFILLED; 2]);
+                let (left, right) = *children;
+                left.lay_out(nodes, pair);
+                right.lay_out(nodes, pair + 1);
+            }
+        }
+    }
+}
+
+fn index(i: usize) -> u32 {
+    u32::try_from(i).expect("fewer than 2^32 nodes")
+}
+
+/// A node's spheres: their boxes and indices (permuted together), where they start in the
+/// final order, and their extent.
+struct NodeSpheres<'a> {
+    boxes: &'a mut [Box3],
+    indices: &'a mut [u32],
+    begin: u32,
+    extent: Extent,
+}
+
+/// The two children's spheres.
+type Halves<'a> = (NodeSpheres<'a>, NodeSpheres<'a>);
+
+impl<'a> NodeSpheres<'a> {
+    fn len(&self) -> usize {
+        self.boxes.len()
+    }
+
+    fn bounds(&self) -> Aabb {
+        self.extent.bounds.into()
+    }
+
+    fn leaf(&self) -> Node {
+        Node::leaf(self.bounds(), self.begin, index(self.len()))
+    }
+
+    /// The first `mid` spheres and the rest, with their extents.
+    fn split_at(
+        self,
+        mid: usize,
+        left: Extent,
+        right: Extent,
+    ) -> (NodeSpheres<'a>, NodeSpheres<'a>) {
+        let (left_boxes, right_boxes) = self.boxes.split_at_mut(mid);
+        let (left_indices, right_indices) = self.indices.split_at_mut(mid);
+        (
+            NodeSpheres {
+                boxes: left_boxes,
+                indices: left_indices,
+                begin: self.begin,
+                extent: left,
+            },
+            NodeSpheres {
+                boxes: right_boxes,
+                indices: right_indices,
+                begin: self.begin + index(mid),
+                extent: right,
+            },
+        )
+    }
+}
+
+impl Builder {
+    /// The subtree over `spheres`, forking while it is large.
+    fn build_part(&self, spheres: NodeSpheres<'_>) -> Part {
+        if spheres.len() < PARALLEL_SUBTREE {
+            let mut nodes = vec![UNFILLED];
+            self.build_subtree(spheres, &mut nodes, 0);
+            return Part::Subtree(nodes);
+        }
+        let bounds = spheres.bounds();
+        match self.split(spheres) {
+            Err(leaf) => Part::Subtree(vec![leaf.leaf()]),
+            Ok((left, right)) => Part::Fork {
+                bounds,
+                children: Box::new(rayon::join(
+                    || self.build_part(left),
+                    || self.build_part(right),
+                )),
+            },
+        }
+    }
+
+    /// Builds the subtree over `spheres` into `nodes`, its root at `slot`, children as appended
+    /// pairs, depth first.
+    fn build_subtree(&self, spheres: NodeSpheres<'_>, nodes: &mut Vec<Node>, slot: usize) {
+        let bounds = spheres.bounds();
+        match self.split(spheres) {
+            Err(leaf) => nodes[slot] = leaf.leaf(),
+            Ok((left, right)) => {
+                let pair = nodes.len();
+                nodes[slot] = Node::interior(bounds, index(pair));
+                nodes.extend([UNFILLED; 2]);
+                self.build_subtree(left, nodes, pair);
+                self.build_subtree(right, nodes, pair + 1);
+            }
+        }
+    }
+
+    /// Partitions a node's spheres into two non-empty halves, or gives them back as a leaf.
+    fn split<'a>(&self, spheres: NodeSpheres<'a>) -> Result<Halves<'a>, NodeSpheres<'a>> {
+        if spheres.len() <= self.max_leaf {
+            return Err(spheres);
+        }
+        let (mid, left, right) = match self.best_plane(spheres.boxes, &spheres.extent) {
+            Some(plane) => partition(spheres.boxes, spheres.indices, |b| plane.goes_left(b)),
+            None => {
+                // Every centre is the same point: no plane separates them, so halve the range
+                // to keep leaves bounded.
+                let mid = spheres.len() / 2;
+                let (front, back) = spheres.boxes.split_at(mid);
+                (mid, Extent::of(front), Extent::of(back))
+            }
+        };
+        Ok(spheres.split_at(mid, left, right))
+    }
+
+    /// The bin boundary of least SAH cost over the axes along which the centres spread, or
+    /// `None` when they are all one point. Ties go to the lower axis, then the lower bin.
+    fn best_plane(&self, boxes: &[Box3], extent: &Extent) -> Option<Plane> {
+        let binning = Binning::new(&extent.centres, self.bins);
+        if binning.scale.cmpeq(Vec3A::ZERO).all() {
+            return None;
+        }
+        let bins = pass(
+            boxes,
+            |chunk| Bins::of(chunk, &binning),
+            Bins::empty,
+            Bins::merge,
+        );
+        let used = self.bins as usize;
+        let mut best: Option<(f32, Plane)> = None;
+        for axis in (0..3).filter(|&axis| binning.scale[axis] > 0.0) {
+            let (bounds, counts) = (&bins.bounds[axis][..used], &bins.counts[axis][..used]);
+            // right[i]: area and count of bins i.. (the right side of boundary i).
+            let mut right = [(0.0f32, 0u32); MAX_BINS as usize];
+            let (mut union, mut count) = (Box3::EMPTY, 0);
+            for i in (1..used).rev() {
+                union = union.union(bounds[i]);
+                count += counts[i];
+                right[i] = (if count > 0 { union.area() } else { 0.0 }, count);
+            }
+            let (mut union, mut count) = (Box3::EMPTY, 0);
+            for i in 1..used {
+                union = union.union(bounds[i - 1]);
+                count += counts[i - 1];
+                let (right_area, right_count) = right[i];
+                if count == 0 || right_count == 0 {
+                    continue;
+                }
+                let cost = union.area() * count as f32 + right_area * right_count as f32;
+                if best.is_none_or(|(best_cost, _)| cost < best_cost) {
+                    let bin = i as u32;
+                    best = Some((cost, Plane { binning, axis, bin }));
+                }
+            }
+        }
+        best.map(|(_, plane)| plane)
+    }
+}
+
+/// Moves the spheres for which `goes_left` holds to the front (boxes and indices together),
+/// returning how many there are and the extents of both sides.
+fn partition(
+    boxes: &mut [Box3],
+    indices: &mut [u32],
+    goes_left: impl Fn(&Box3) -> bool,
+) -> (usize, Extent, Extent) {
+    let (mut left, mut right) = (Extent::EMPTY, Extent::EMPTY);
+    let (mut front, mut back) = (0, boxes.len());
+    while front < back {
+        if goes_left(&boxes[front]) {
+            left.add(&boxes[front]);
+            front += 1;
+        } else {
+            back -= 1;
+            boxes.swap(front, back);
+            indices.swap(front, back);
+            right.add(&boxes[back]);
+        }
+    }
+    (front, left, right)
+}

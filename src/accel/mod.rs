@@ -1,0 +1,328 @@
+//! A bounding volume hierarchy over the spheres: boxes and sphere indices, nothing of shading.
+//!
+//! The tree is binary, of 32-byte [`Node`]s (two per cache line), with the spheres of each leaf
+//! contiguous in [`Bvh::order`]. [`Bvh::build`] is a binned SAH build, parallel over subtrees
+//! and deterministic; [`Bvh::refit`] keeps the topology and recomputes the boxes for moved
+//! spheres; [`Bvh::linear`] is the tree of the linear loop, one leaf holding every sphere.
+//!
+//! # Exactness: the padded sphere box
+//!
+//! A traversal skips a node when the ray misses its box, and the image must stay byte-identical
+//! to the linear loop. So a node's box must contain every point at which the f32 ray-sphere
+//! quadratic ([`crate::scalar::intersect::intersect_ray_sphere`]) can report a hit, not only the
+//! exact sphere: a grazing ray whose discriminant rounds up to `>= 0` counts as a hit although
+//! the exact ray misses.
+//!
+//! With `u = 2^-24` and `L = |O - C|` (ray origin to centre), the quadratic computes
+//! `oc = O - C` (error `u L` per component), `b = oc . D` (error `3u L |D|`), `b / a`, and the
+//! closest-approach vector `oc - (b / a) D`, whose error adds up to about `7u L`. Comparing its
+//! square with `r^2` adds about `3u r`. So a reported hit can lie up to `3u r + 7u L` outside
+//! the exact sphere, and the point of a computed root (`c / q` or `q / a`, each a few roundings)
+//! is within that too. Ray origins are the camera position and points on spheres (hit points),
+//! so `L` is at most the distance from `C` to the farthest corner of the box bounding every
+//! sphere and the camera ([`ray_origin_bounds`], [`origin_reach`]). Each sphere's box is
+//! therefore padded to the half-extent
+//!
+//! ```text
+//! r + pad,   pad = 2^-19 (r + L_max)   (32u: a factor of about 2 over 3u r + 7u L)
+//! ```
+//!
+//! computed in f64 and rounded outward to f32 ([`sphere_bounds`]), so that rounding `c +- (r +
+//! pad)` can never shrink it. The test `grazing_hits_lie_inside_the_padded_box` fires grazing
+//! rays from origins 10^3 to 10^4 radii away and checks every reported root against this box
+//! (and that the unpadded box misses some of them).
+
+mod build;
+mod refit;
+
+#[cfg(test)]
+mod tests;
+
+use glam::{DVec3, Vec3};
+
+use crate::scene::Sphere;
+
+/// An axis-aligned box. [`Aabb::EMPTY`] (min +inf, max -inf) is the identity of [`Aabb::union`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aabb {
+    pub min: Vec3,
+    pub max: Vec3,
+}
+
+impl Aabb {
+    /// The box of nothing: the union with it changes nothing.
+    pub const EMPTY: Aabb = Aabb {
+        min: Vec3::INFINITY,
+        max: Vec3::NEG_INFINITY,
+    };
+
+    /// The box of everything: a traversal never culls it.
+    pub const EVERYTHING: Aabb = Aabb {
+        min: Vec3::NEG_INFINITY,
+        max: Vec3::INFINITY,
+    };
+
+    pub fn empty() -> Aabb {
+        Aabb::EMPTY
+    }
+
+    /// The box of one point.
+    pub fn point(point: Vec3) -> Aabb {
+        Aabb {
+            min: point,
+            max: point,
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.min.cmpgt(self.max).any()
+    }
+
+    /// The smallest box holding both.
+    pub fn union(self, other: Aabb) -> Aabb {
+        Aabb {
+            min: self.min.min(other.min),
+            max: self.max.max(other.max),
+        }
+    }
+
+    /// Widens the box to hold `point`.
+    pub fn grow(&mut self, point: Vec3) {
+        self.min = self.min.min(point);
+        self.max = self.max.max(point);
+    }
+
+    pub fn extent(&self) -> Vec3 {
+        self.max - self.min
+    }
+
+    pub fn centre(&self) -> Vec3 {
+        0.5 * (self.min + self.max)
+    }
+
+    /// The surface area; 0 for an empty box. Infinite for [`Aabb::EVERYTHING`].
+    pub fn surface_area(&self) -> f32 {
+        if self.is_empty() {
+            return 0.0;
+        }
+        let e = self.extent();
+        2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
+    }
+
+    /// Whether `other` lies inside this box (faces included). Everything holds the empty box.
+    pub fn contains(&self, other: &Aabb) -> bool {
+        other.is_empty() || (self.min.cmple(other.min).all() && other.max.cmple(self.max).all())
+    }
+
+    /// Whether `point` (in f64, so that a test can place it exactly) lies inside, faces included.
+    pub fn contains_point(&self, point: DVec3) -> bool {
+        self.min.as_dvec3().cmple(point).all() && point.cmple(self.max.as_dvec3()).all()
+    }
+}
+
+/// One node of the binary tree: 32 bytes, two per cache line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(32))]
+pub struct Node {
+    pub min: Vec3,
+    /// Interior (count == 0): index of the first child; the second is first + 1. Leaf: index
+    /// into [`Bvh::order`] of its first sphere.
+    pub first: u32,
+    pub max: Vec3,
+    /// Spheres in the leaf; 0 for an interior node.
+    pub count: u32,
+}
+
+const _: () = assert!(std::mem::size_of::<Node>() == 32);
+
+impl Node {
+    pub fn leaf(bounds: Aabb, first: u32, count: u32) -> Node {
+        debug_assert!(count > 0, "a leaf holds at least one sphere");
+        Node {
+            min: bounds.min,
+            first,
+            max: bounds.max,
+            count,
+        }
+    }
+
+    pub fn interior(bounds: Aabb, first_child: u32) -> Node {
+        Node {
+            min: bounds.min,
+            first: first_child,
+            max: bounds.max,
+            count: 0,
+        }
+    }
+
+    pub fn is_leaf(&self) -> bool {
+        self.count > 0
+    }
+
+    pub fn bounds(&self) -> Aabb {
+        Aabb {
+            min: self.min,
+            max: self.max,
+        }
+    }
+
+    fn set_bounds(&mut self, bounds: Aabb) {
+        self.min = bounds.min;
+        self.max = bounds.max;
+    }
+
+    /// The range of [`Bvh::order`] a leaf holds.
+    pub fn spheres(&self) -> std::ops::Range<usize> {
+        self.first as usize..(self.first + self.count) as usize
+    }
+}
+
+/// How [`Bvh::build`] shapes the tree.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BuildOptions {
+    /// The most spheres in a leaf (at least 1). A node of more is always split; one of at most
+    /// this many is a leaf.
+    pub max_leaf: u32,
+    /// Bins per axis for the SAH sweep, `2..=`[`MAX_BINS`].
+    pub bins: u32,
+}
+
+/// The SAH cost of visiting an interior node, relative to [`INTERSECTION_COST`]. A box test
+/// and a sphere test cost about the same here (a few multiplies and compares each).
+pub const TRAVERSAL_COST: f32 = 1.0;
+/// The SAH cost of testing one sphere.
+pub const INTERSECTION_COST: f32 = 1.0;
+
+/// The most SAH bins per axis [`BuildOptions::bins`] may ask for.
+pub const MAX_BINS: u32 = 64;
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        BuildOptions {
+            max_leaf: 4,
+            bins: 16,
+        }
+    }
+}
+
+/// A binary BVH over a scene's spheres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bvh {
+    /// nodes[0] is the root; children always come after their parent. Empty for a scene without
+    /// spheres.
+    pub nodes: Vec<Node>,
+    /// Sphere indices (into scene.spheres) in leaf order: leaf n holds order[first .. first +
+    /// count].
+    pub order: Vec<u32>,
+}
+
+impl Bvh {
+    /// The tree of the linear loop: one root leaf holding every sphere in scene order (order =
+    /// 0..n). No box test is ever made for a root that is a leaf, so this is exactly "every ray
+    /// tests every sphere"; its box is [`Aabb::EVERYTHING`] all the same, so that even a
+    /// traversal that did test it would cull nothing. Empty `nodes` for 0 spheres.
+    pub fn linear(spheres: &[Sphere]) -> Bvh {
+        let count = u32::try_from(spheres.len()).expect("fewer than 2^32 spheres");
+        Bvh {
+            nodes: if count == 0 {
+                Vec::new()
+            } else {
+                vec![Node::leaf(Aabb::EVERYTHING, 0, count)]
+            },
+            order: (0..count).collect(),
+        }
+    }
+
+    /// Binned SAH build over `spheres`, on the current rayon pool; `camera` is the camera
+    /// position (an origin of rays, which the box padding accounts for, see the module docs).
+    /// Deterministic: the same `Vec` bytes whatever the thread count.
+    ///
+    /// # Panics
+    /// If `options` are out of range (see [`BuildOptions`]) or there are 2^32 spheres or more.
+    pub fn build(spheres: &[Sphere], camera: Vec3, options: &BuildOptions) -> Bvh {
+        build::build(spheres, camera, options)
+    }
+
+    /// New sphere positions/radii, same count and order: boxes recomputed bottom-up, topology
+    /// kept.
+    ///
+    /// # Panics
+    /// If `spheres` does not have as many spheres as the tree.
+    pub fn refit(&mut self, spheres: &[Sphere], camera: Vec3) {
+        refit::refit(self, spheres, camera);
+    }
+
+    /// The tree's SAH cost, normalised by the root's area: the expected cost of node visits
+    /// ([`TRAVERSAL_COST`] each) and sphere tests ([`INTERSECTION_COST`] each) for a ray through
+    /// the root box. The linear tree costs its sphere count; a caller can
+    /// rebuild when refits have made it grow.
+    pub fn sah_cost(&self) -> f32 {
+        refit::sah_cost(self)
+    }
+
+    /// Bytes of nodes + order.
+    pub fn bytes(&self) -> usize {
+        std::mem::size_of_val(self.nodes.as_slice()) + std::mem::size_of_val(self.order.as_slice())
+    }
+}
+
+/// The box holding every ray origin: every sphere (unpadded: hit points are on spheres, within
+/// rounding) and the camera position. Empty spheres give the camera's point box.
+pub fn ray_origin_bounds(spheres: &[Sphere], camera: Vec3) -> Aabb {
+    use rayon::prelude::*;
+    // min/max are exact, so the reduction order cannot change the result.
+    spheres
+        .par_iter()
+        .map(|sphere| Aabb {
+            min: sphere.center - sphere.radius,
+            max: sphere.center + sphere.radius,
+        })
+        .reduce(|| Aabb::point(camera), Aabb::union)
+}
+
+/// An upper bound on `|O - centre|` for every ray origin `O` in `origins`: the distance to the
+/// farthest corner, in f64, rounded up. This is the `pad_scale` of [`sphere_bounds`].
+pub fn origin_reach(origins: &Aabb, centre: Vec3) -> f32 {
+    let centre = centre.as_dvec3();
+    let far = (centre - origins.min.as_dvec3())
+        .abs()
+        .max((origins.max.as_dvec3() - centre).abs());
+    round_up(far.length())
+}
+
+/// The padded box of one sphere (see the module docs): what every leaf's box is the union of.
+/// `pad_scale` bounds the distance from any ray origin to the sphere's centre
+/// ([`origin_reach`]); the half-extent is `r + 2^-19 (r + pad_scale)`, rounded outward.
+pub fn sphere_bounds(sphere: &Sphere, pad_scale: f32) -> Aabb {
+    let radius = f64::from(sphere.radius);
+    let half = radius + PAD * (radius + f64::from(pad_scale));
+    let centre = sphere.center.as_dvec3();
+    let (low, high) = (centre - half, centre + half);
+    Aabb {
+        min: Vec3::new(round_down(low.x), round_down(low.y), round_down(low.z)),
+        max: Vec3::new(round_up(high.x), round_up(high.y), round_up(high.z)),
+    }
+}
+
+/// The relative padding, 2^-19 = 32u: twice the 16u that bounds the quadratic's error.
+const PAD: f64 = 1.0 / (1u32 << 19) as f64;
+
+/// The largest f32 not above `x`.
+fn round_down(x: f64) -> f32 {
+    let nearest = x as f32;
+    if f64::from(nearest) > x {
+        nearest.next_down()
+    } else {
+        nearest
+    }
+}
+
+/// The smallest f32 not below `x`.
+fn round_up(x: f64) -> f32 {
+    let nearest = x as f32;
+    if f64::from(nearest) < x {
+        nearest.next_up()
+    } else {
+        nearest
+    }
+}

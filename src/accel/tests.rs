@@ -1,0 +1,476 @@
+use glam::{DVec3, Vec3};
+
+use super::*;
+use crate::scalar::intersect::{direction_scale, intersect_ray_sphere};
+use crate::scalar::ray::Ray;
+use crate::scene::random::{random_scene, SplitMix64};
+
+/// Checks every structural promise of a built or refitted tree over `spheres`, and returns the
+/// range of `order` each node covers (its subtree's spheres).
+fn check_tree(bvh: &Bvh, spheres: &[Sphere], camera: Vec3, max_leaf: u32) -> Vec<(usize, usize)> {
+    let mut seen = vec![false; spheres.len()];
+    assert_eq!(bvh.order.len(), spheres.len());
+    for &i in &bvh.order {
+        assert!(
+            !std::mem::replace(&mut seen[i as usize], true),
+            "sphere {i} twice"
+        );
+    }
+    if spheres.is_empty() {
+        assert!(bvh.nodes.is_empty());
+        return Vec::new();
+    }
+    let origins = ray_origin_bounds(spheres, camera);
+    let mut parents = vec![0u32; bvh.nodes.len()];
+    let mut ranges = vec![(0, 0); bvh.nodes.len()];
+    // Depth-first from the root: leaves must tile `order` left to right.
+    let mut next_sphere = 0;
+    let mut stack = vec![0usize];
+    let mut visits = 0;
+    while let Some(i) = stack.pop() {
+        visits += 1;
+        let node = bvh.nodes[i];
+        if node.is_leaf() {
+            assert!(node.count <= max_leaf, "leaf {i} holds {}", node.count);
+            assert_eq!(
+                node.first as usize, next_sphere,
+                "leaf {i} out of depth-first order"
+            );
+            next_sphere += node.count as usize;
+            ranges[i] = (node.first as usize, next_sphere);
+            for &s in &bvh.order[node.spheres()] {
+                let sphere = &spheres[s as usize];
+                let padded = sphere_bounds(sphere, origin_reach(&origins, sphere.center));
+                assert!(node.bounds().contains(&padded), "leaf {i}, sphere {s}");
+            }
+        } else {
+            let first = node.first as usize;
+            assert!(
+                first > i && first + 1 < bvh.nodes.len(),
+                "children of {i} at {first}"
+            );
+            for child in [first, first + 1] {
+                parents[child] += 1;
+                assert!(
+                    node.bounds().contains(&bvh.nodes[child].bounds()),
+                    "{i} / {child}"
+                );
+            }
+            stack.extend([first + 1, first]);
+        }
+    }
+    assert_eq!(next_sphere, spheres.len());
+    assert_eq!(visits, bvh.nodes.len(), "unreachable nodes");
+    assert!(parents[1..].iter().all(|&p| p == 1) && parents[0] == 0);
+    // Interior ranges, bottom-up: the union of the children's, which must be adjacent.
+    for i in (0..bvh.nodes.len()).rev() {
+        let node = bvh.nodes[i];
+        if !node.is_leaf() {
+            let (left, right) = (ranges[node.first as usize], ranges[node.first as usize + 1]);
+            assert_eq!(left.1, right.0);
+            ranges[i] = (left.0, right.1);
+        }
+    }
+    ranges
+}
+
+/// The boxes of a tree computed from scratch: each node's is the union of the padded boxes of
+/// the spheres in its range of `order`, independently of how a refit walks the tree.
+fn boxes_from_scratch(
+    bvh: &Bvh,
+    spheres: &[Sphere],
+    camera: Vec3,
+    ranges: &[(usize, usize)],
+) -> Vec<Aabb> {
+    let origins = ray_origin_bounds(spheres, camera);
+    ranges
+        .iter()
+        .map(|&(start, end)| {
+            bvh.order[start..end]
+                .iter()
+                .map(|&s| {
+                    let sphere = &spheres[s as usize];
+                    sphere_bounds(sphere, origin_reach(&origins, sphere.center))
+                })
+                .fold(Aabb::EMPTY, Aabb::union)
+        })
+        .collect()
+}
+
+fn random_spheres(seed: u64, count: usize) -> (Vec<Sphere>, Vec3) {
+    let scene = random_scene(seed, count, 320, 180, 1);
+    (scene.spheres, scene.camera.position)
+}
+
+#[test]
+fn a_built_tree_keeps_every_promise() {
+    for (seed, count) in [(1, 2), (2, 5), (3, 17), (4, 1000), (5, 20_000)] {
+        let (spheres, camera) = random_spheres(seed, count);
+        for max_leaf in [1, 4, 8] {
+            let options = BuildOptions { max_leaf, bins: 16 };
+            let bvh = Bvh::build(&spheres, camera, &options);
+            let ranges = check_tree(&bvh, &spheres, camera, max_leaf);
+            // Build boxes are tight: exactly the union of the padded sphere boxes.
+            let tight = boxes_from_scratch(&bvh, &spheres, camera, &ranges);
+            assert!(bvh.nodes.iter().zip(&tight).all(|(n, b)| n.bounds() == *b));
+            if count > max_leaf as usize {
+                assert!(
+                    !bvh.nodes[0].is_leaf(),
+                    "{count} spheres, max_leaf {max_leaf}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_build_is_the_same_on_any_number_of_threads() {
+    let (spheres, camera) = random_spheres(11, 100_000);
+    let options = BuildOptions::default();
+    let builds: Vec<Bvh> = [1, 2, 3]
+        .into_iter()
+        .map(|threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("a thread pool");
+            pool.install(|| Bvh::build(&spheres, camera, &options))
+        })
+        .collect();
+    check_tree(&builds[0], &spheres, camera, options.max_leaf);
+    assert!(builds[0].nodes.len() > 1000);
+    assert_eq!(builds[0], builds[1]);
+    assert_eq!(builds[0], builds[2]);
+}
+
+#[test]
+fn a_refit_contains_the_moved_spheres_and_keeps_the_topology() {
+    let (spheres, camera) = random_spheres(21, 5000);
+    let built = Bvh::build(&spheres, camera, &BuildOptions::default());
+    let mut rng = SplitMix64::new(5);
+    let moved: Vec<Sphere> = spheres
+        .iter()
+        .map(|s| Sphere {
+            center: s.center
+                + Vec3::new(
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                ),
+            radius: s.radius * rng.range(0.5, 2.0),
+            ..*s
+        })
+        .collect();
+    let moved_camera = camera + Vec3::new(0.0, 3.0, -2.0);
+    let mut refitted = built.clone();
+    refitted.refit(&moved, moved_camera);
+    assert_eq!(refitted.order, built.order);
+    let topology = |bvh: &Bvh| {
+        bvh.nodes
+            .iter()
+            .map(|n| (n.first, n.count))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(topology(&refitted), topology(&built));
+    let ranges = check_tree(&refitted, &moved, moved_camera, 4);
+    let fresh = boxes_from_scratch(&refitted, &moved, moved_camera, &ranges);
+    assert!(refitted
+        .nodes
+        .iter()
+        .zip(&fresh)
+        .all(|(n, b)| n.bounds() == *b));
+    assert_ne!(refitted, built);
+    // Moving everything back gives back the built tree, bit for bit.
+    refitted.refit(&spheres, camera);
+    assert_eq!(refitted, built);
+}
+
+#[test]
+fn refits_make_the_tree_costlier_and_a_rebuild_restores_it() {
+    // The field without its floor, whose box would dwarf every other.
+    let (mut spheres, camera) = random_spheres(31, 20_000);
+    spheres.remove(0);
+    let mut bvh = Bvh::build(&spheres, camera, &BuildOptions::default());
+    let built_cost = bvh.sah_cost();
+    // Shuffle the spheres: the same set, so a rebuild costs about the same, but the old
+    // topology now groups far-apart spheres.
+    let mut shuffled = spheres.clone();
+    let mut rng = SplitMix64::new(9);
+    for i in (1..shuffled.len()).rev() {
+        shuffled.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);
+    }
+    bvh.refit(&shuffled, camera);
+    let rebuilt = Bvh::build(&shuffled, camera, &BuildOptions::default());
+    assert!(
+        bvh.sah_cost() > 5.0 * rebuilt.sah_cost(),
+        "{} vs {}",
+        bvh.sah_cost(),
+        rebuilt.sah_cost()
+    );
+    assert!((rebuilt.sah_cost() / built_cost - 1.0).abs() < 0.5);
+}
+
+#[test]
+fn no_spheres_and_one_sphere() {
+    let camera = Vec3::ZERO;
+    for bvh in [
+        Bvh::build(&[], camera, &BuildOptions::default()),
+        Bvh::linear(&[]),
+    ] {
+        assert!(bvh.nodes.is_empty() && bvh.order.is_empty());
+        assert_eq!((bvh.sah_cost(), bvh.bytes()), (0.0, 0));
+    }
+    let (spheres, camera) = random_spheres(1, 1);
+    let bvh = Bvh::build(&spheres, camera, &BuildOptions::default());
+    check_tree(&bvh, &spheres, camera, 1);
+    assert_eq!(bvh.nodes.len(), 1);
+    assert_eq!(bvh.order, vec![0]);
+    assert_eq!(bvh.sah_cost(), 1.0);
+    assert_eq!(bvh.bytes(), 36);
+}
+
+#[test]
+fn spheres_sharing_a_centre_still_make_small_leaves() {
+    let mut rng = SplitMix64::new(3);
+    let centre = Vec3::new(1.0, 2.0, 7.0);
+    let mut spheres: Vec<Sphere> = (0..1000)
+        .map(|_| Sphere {
+            center: centre,
+            radius: rng.range(0.1, 2.0),
+            color: Vec3::ONE,
+            specular: None,
+            reflective: 0.0,
+        })
+        .collect();
+    // And a few elsewhere, so that the shared centre is one side of real splits.
+    let first = spheres[0];
+    spheres.extend((0..50).map(|i| Sphere {
+        center: Vec3::new(i as f32, 0.0, 20.0),
+        ..first
+    }));
+    for max_leaf in [1, 4] {
+        let bvh = Bvh::build(&spheres, Vec3::ZERO, &BuildOptions { max_leaf, bins: 16 });
+        check_tree(&bvh, &spheres, Vec3::ZERO, max_leaf);
+    }
+}
+
+#[test]
+fn the_linear_tree_is_one_leaf_that_culls_nothing() {
+    let (spheres, _) = random_spheres(2, 300);
+    let bvh = Bvh::linear(&spheres);
+    assert_eq!(bvh.nodes, vec![Node::leaf(Aabb::EVERYTHING, 0, 300)]);
+    assert_eq!(bvh.order, (0..300).collect::<Vec<u32>>());
+    assert_eq!(bvh.sah_cost(), 300.0);
+    assert_eq!(bvh.bytes(), 32 + 300 * 4);
+}
+
+#[test]
+fn the_sah_tree_costs_far_less_than_the_linear_loop() {
+    let (spheres, camera) = random_spheres(41, 10_000);
+    let bvh = Bvh::build(&spheres, camera, &BuildOptions::default());
+    let linear = Bvh::linear(&spheres).sah_cost();
+    assert_eq!(linear, 10_000.0);
+    // log2(10^4) levels of two box tests and a leaf or two: a few dozen, not thousands.
+    assert!(bvh.sah_cost() < 100.0, "{}", bvh.sah_cost());
+    assert!(bvh.bytes() <= 64 * spheres.len());
+}
+
+/// A unit vector, uniform on the sphere.
+fn unit(rng: &mut SplitMix64) -> DVec3 {
+    loop {
+        let v = DVec3::new(
+            f64::from(rng.range(-1.0, 1.0)),
+            f64::from(rng.range(-1.0, 1.0)),
+            f64::from(rng.range(-1.0, 1.0)),
+        );
+        let length = v.length();
+        if (0.1..=1.0).contains(&length) {
+            return v / length;
+        }
+    }
+}
+
+/// A ray grazing `sphere`: its exact closest approach is `(1 + excess) r` from the centre, at a
+/// point `distance` from the origin; towards a face centre of the sphere's box (where a point
+/// just outside the sphere is outside the unpadded box) every other time.
+fn grazing_ray(rng: &mut SplitMix64, sphere: &Sphere, distance: f64, excess: f64) -> Ray {
+    let normal = if rng.next_u64().is_multiple_of(2) {
+        let mut axis = DVec3::ZERO;
+        axis[(rng.next_u64() % 3) as usize] = if rng.next_f32() < 0.5 { -1.0 } else { 1.0 };
+        axis
+    } else {
+        unit(rng)
+    };
+    let along = unit(rng);
+    let tangent = (along - along.dot(normal) * normal).normalize();
+    let radius = f64::from(sphere.radius);
+    let closest = sphere.center.as_dvec3() + (1.0 + excess) * radius * normal;
+    // Direction lengths vary as they do in the renderer (viewport rays, unnormalised light vectors).
+    let length = 10f64.powf(f64::from(rng.range(-2.0, 2.0)));
+    Ray {
+        origin: (closest - distance * tangent).as_vec3(),
+        direction: (length * tangent).as_vec3(),
+        t_min: 0.0,
+        t_max: f32::INFINITY,
+        origin_sphere: None,
+    }
+}
+
+/// A ray from `distance` off the surface aimed at a point of `sphere` it can see: head-on to grazing,
+/// where the error of the root's distance along the ray moves the hit point radially.
+fn aimed_ray(rng: &mut SplitMix64, sphere: &Sphere, distance: f64) -> Ray {
+    let centre = sphere.center.as_dvec3();
+    let origin = centre + (f64::from(sphere.radius) + distance) * unit(rng);
+    let mut normal = unit(rng);
+    if normal.dot(origin - centre) < 0.0 {
+        normal = -normal;
+    }
+    let target = centre + f64::from(sphere.radius) * normal;
+    let length = 10f64.powf(f64::from(rng.range(-2.0, 2.0)));
+    Ray {
+        origin: origin.as_vec3(),
+        direction: (length * (target - origin).normalize()).as_vec3(),
+        t_min: 0.0,
+        t_max: f32::INFINITY,
+        origin_sphere: None,
+    }
+}
+
+/// How far outside `bounds` a point is, relative to `scale` (<= 0 inside).
+fn excursion(bounds: &Aabb, point: DVec3, scale: f64) -> f64 {
+    let below = bounds.min.as_dvec3() - point;
+    let above = point - bounds.max.as_dvec3();
+    below.max(above).max_element() / scale
+}
+
+#[test]
+fn grazing_hits_lie_inside_the_padded_box() {
+    let mut rng = SplitMix64::new(2024);
+    let floor = Sphere {
+        center: Vec3::new(0.0, -5001.0, 0.0),
+        radius: 5000.0,
+        color: Vec3::ONE,
+        specular: None,
+        reflective: 0.0,
+    };
+    let (mut hits, mut outside_unpadded, mut worst) = (0, 0, f64::NEG_INFINITY);
+    for case in 0..400_000u32 {
+        // Small spheres seen from 10^3 to 10^4 radii away, and the book's floor seen from up
+        // to 4 radii away (a camera or a hit point 20000 units off).
+        let (sphere, distance) = if case.is_multiple_of(3) {
+            (floor, 5000.0 * 10f64.powf(f64::from(rng.range(-3.0, 0.6))))
+        } else {
+            let sphere = Sphere {
+                center: Vec3::new(
+                    rng.range(-100.0, 100.0),
+                    rng.range(-2.0, 5.0),
+                    rng.range(-100.0, 100.0),
+                ),
+                radius: rng.range(0.05, 1.0),
+                ..floor
+            };
+            (
+                sphere,
+                f64::from(sphere.radius) * 10f64.powf(f64::from(rng.range(3.0, 4.0))),
+            )
+        };
+        // Closest approaches within a few times the quadratic's error of the surface.
+        let error = 8.0 * 2f64.powi(-24) * distance / f64::from(sphere.radius);
+        let ray = if case.is_multiple_of(2) {
+            let excess = error * f64::from(rng.range(-1.0, 1.0));
+            grazing_ray(&mut rng, &sphere, distance, excess)
+        } else {
+            aimed_ray(&mut rng, &sphere, distance)
+        };
+        let Some((t1, t2)) = intersect_ray_sphere(&ray, direction_scale(ray.direction), &sphere, 0)
+        else {
+            continue;
+        };
+        let origins = Aabb::point(ray.origin).union(sphere_bounds(&sphere, 0.0));
+        let reach = origin_reach(&origins, sphere.center);
+        let padded = sphere_bounds(&sphere, reach);
+        let r = f64::from(sphere.radius);
+        let unpadded = Aabb {
+            min: (sphere.center.as_dvec3() - r).as_vec3(),
+            max: (sphere.center.as_dvec3() + r).as_vec3(),
+        };
+        let pad = PAD * (r + f64::from(reach));
+        for t in [t1, t2].into_iter().filter(|&t| t > 0.0) {
+            let point = ray.origin.as_dvec3() + f64::from(t) * ray.direction.as_dvec3();
+            hits += 1;
+            assert!(
+                padded.contains_point(point),
+                "{ray:?} hits {sphere:?} at t = {t}, outside {padded:?}"
+            );
+            worst = worst.max(excursion(&unpadded, point, pad));
+            outside_unpadded += usize::from(!unpadded.contains_point(point));
+        }
+    }
+    // The test can fail: the unpadded boxes miss some of these hits.
+    assert!(
+        hits > 100_000 && outside_unpadded > 100,
+        "{hits} hits, {outside_unpadded} outside"
+    );
+    // How much of the pad the worst hit used (it must be below 1; see the module docs).
+    eprintln!(
+        "{hits} hits, {outside_unpadded} outside the unpadded box, worst at {worst:.3} of the pad"
+    );
+    assert!(worst < 1.0);
+}
+
+#[test]
+fn rays_leaving_a_sphere_hit_its_far_side_inside_the_padded_box() {
+    let mut rng = SplitMix64::new(77);
+    for _ in 0..100_000 {
+        let sphere = Sphere {
+            center: Vec3::new(
+                rng.range(-100.0, 100.0),
+                rng.range(-100.0, 100.0),
+                rng.range(-100.0, 100.0),
+            ),
+            radius: 10f32.powf(rng.range(-2.0, 3.7)),
+            color: Vec3::ONE,
+            specular: None,
+            reflective: 0.0,
+        };
+        let normal = unit(&mut rng);
+        let mut inwards = unit(&mut rng);
+        if inwards.dot(normal) > 0.0 {
+            inwards = -inwards;
+        }
+        let origin = (sphere.center.as_dvec3() + f64::from(sphere.radius) * normal).as_vec3();
+        let ray = Ray {
+            origin,
+            direction: inwards.as_vec3(),
+            t_min: 0.0,
+            t_max: f32::INFINITY,
+            origin_sphere: Some(0),
+        };
+        let (_, far) =
+            intersect_ray_sphere(&ray, direction_scale(ray.direction), &sphere, 0).expect("a hit");
+        let origins = Aabb::point(origin).union(sphere_bounds(&sphere, 0.0));
+        let padded = sphere_bounds(&sphere, origin_reach(&origins, sphere.center));
+        let point = origin.as_dvec3() + f64::from(far) * ray.direction.as_dvec3();
+        assert!(
+            padded.contains_point(point),
+            "{ray:?} leaves {sphere:?} at {far}"
+        );
+    }
+}
+
+#[test]
+fn the_pad_rounds_outward() {
+    // A centre whose f32 neighbours are far apart: c +- (r + pad) rounded to nearest would
+    // fall back onto c +- r.
+    let sphere = Sphere {
+        center: Vec3::splat(1.0e7),
+        radius: 1.0,
+        color: Vec3::ONE,
+        specular: None,
+        reflective: 0.0,
+    };
+    let bounds = sphere_bounds(&sphere, 10.0);
+    assert!(f64::from(bounds.max.x) - 1.0e7 > 1.0 + PAD * 11.0);
+    assert!(1.0e7 - f64::from(bounds.min.x) > 1.0 + PAD * 11.0);
+    assert_eq!(bounds.max.x, (1.0e7f32 + 1.0).next_up());
+}
