@@ -1,10 +1,11 @@
 //! The binned SAH builder.
 //!
 //! Each node's spheres are binned by their box centres into `bins` equal slices of the centres'
-//! bounds along each axis; the split plane is the bin boundary of least SAH cost
-//! (`area(left) * count(left) + area(right) * count(right)`) over the three axes. A node of at
-//! most `max_leaf` spheres is a leaf; a larger one is always split, in the middle of its range
-//! when every centre is the same point and no plane can separate them, so no leaf ever holds
+//! bounds along each axis (as many slices as spheres when they are fewer); the split plane is
+//! the bin boundary of least SAH cost (`area(left) * count(left) + area(right) *
+//! count(right)`) over the three axes. A node of at most `max_leaf` spheres is a leaf; a larger
+//! one is always split, in the middle of its range when every centre is the same point and no
+//! plane can separate them, so no leaf ever holds
 //! more than `max_leaf`.
 //!
 //! The spheres' boxes and indices are partitioned in place, so every subtree owns a contiguous
@@ -14,8 +15,9 @@
 //! tree depends on is decided by scheduling (binning sums are exact: min, max and integer
 //! counts), so the bytes are the same on any number of threads.
 
-use glam::{UVec3, Vec3, Vec3A};
+use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
+use wide::f32x4;
 
 use super::{
     origin_reach, ray_origin_bounds, sphere_bounds, Aabb, BuildOptions, Bvh, Node, MAX_BINS,
@@ -159,35 +161,40 @@ impl Extent {
     }
 
     fn of(boxes: &[Box3]) -> Extent {
+        let mut extent = Extent::EMPTY;
         pass(
             boxes,
-            |chunk| {
-                let mut extent = Extent::EMPTY;
-                chunk.iter().for_each(|b| extent.add(b));
-                extent
-            },
+            &mut extent,
+            |extent, chunk| chunk.iter().for_each(|b| extent.add(b)),
             || Extent::EMPTY,
             Extent::union,
-        )
+        );
+        extent
     }
 }
 
-/// One pass over `boxes`: `visit` on chunks, results combined with `merge`; split across
-/// threads for large nodes. `merge` must be exact (min, max, integer sums) and `identity` its
-/// identity, so that how the chunks are combined cannot change the result.
+/// One pass over `boxes` that `visit`s them into `result`, which must start as `empty()`.
+/// Large nodes are split across threads: chunks are visited into fresh `empty()` values and
+/// combined with `merge`, which must be exact (min, max, integer sums) so that how the chunks
+/// are combined cannot change the result.
 fn pass<T: Send>(
     boxes: &[Box3],
-    visit: impl Fn(&[Box3]) -> T + Sync,
-    identity: impl Fn() -> T + Sync,
+    result: &mut T,
+    visit: impl Fn(&mut T, &[Box3]) + Sync,
+    empty: impl Fn() -> T + Sync,
     merge: impl Fn(T, T) -> T + Sync,
-) -> T {
+) {
     if boxes.len() < PARALLEL_PASS {
-        visit(boxes)
+        visit(result, boxes);
     } else {
-        boxes
+        *result = boxes
             .par_chunks(PASS_CHUNK)
-            .map(&visit)
-            .reduce(&identity, &merge)
+            .map(|chunk| {
+                let mut part = empty();
+                visit(&mut part, chunk);
+                part
+            })
+            .reduce(&empty, &merge);
     }
 }
 
@@ -197,7 +204,8 @@ struct Binning {
     origin: Vec3A,
     /// Bins per unit length; 0 along an axis where every centre is the same.
     scale: Vec3A,
-    last: u32,
+    /// The last bin's index, as an f32.
+    last: Vec3A,
 }
 
 impl Binning {
@@ -210,50 +218,64 @@ impl Binning {
                 Vec3A::splat(bins as f32) / extent,
                 Vec3A::ZERO,
             ),
-            last: bins - 1,
+            last: Vec3A::splat((bins - 1) as f32),
         }
     }
 
-    /// The bin of `centre` along each axis. Casts saturate (NaN, from `0 * inf` when the
-    /// extent is tiny, goes to 0), and the top face goes in the last bin.
-    fn bin(&self, centre: Vec3A) -> UVec3 {
-        ((centre - self.origin) * self.scale)
-            .as_uvec3()
-            .min(UVec3::splat(self.last))
+    /// The bin of `centre` along each axis: clamped to the bins in f32 (`max` first, which
+    /// turns a NaN from `0 * inf`, when the extent is tiny, into 0; the top face goes in the
+    /// last bin), then truncated in one SIMD conversion.
+    fn bin(&self, centre: Vec3A) -> [usize; 3] {
+        let slot = ((centre - self.origin) * self.scale)
+            .max(Vec3A::ZERO)
+            .min(self.last);
+        let [x, y, z, _] = f32x4::new([slot.x, slot.y, slot.z, 0.0])
+            .fast_trunc_int()
+            .to_array();
+        [x as usize, y as usize, z as usize]
     }
 }
 
-/// Per axis and bin: the union of the boxes whose centre falls in it, and their number.
+/// Per axis and bin: the union of the boxes whose centre falls in it, and their number. One
+/// is reused for every node of a subtree: clearing `used` bins costs far less than making a
+/// new one for each of a million nodes.
 #[derive(Clone)]
 struct Bins {
     bounds: [[Box3; MAX_BINS as usize]; 3],
     counts: [[u32; MAX_BINS as usize]; 3],
+    used: usize,
 }
 
 impl Bins {
-    fn empty() -> Bins {
-        Bins {
+    fn new(used: u32) -> Box<Bins> {
+        Box::new(Bins {
             bounds: [[Box3::EMPTY; MAX_BINS as usize]; 3],
             counts: [[0; MAX_BINS as usize]; 3],
+            used: used as usize,
+        })
+    }
+
+    /// Empties the first `used` bins, the ones the next node bins into.
+    fn clear(&mut self, used: usize) {
+        self.used = used;
+        for axis in 0..3 {
+            self.bounds[axis][..self.used].fill(Box3::EMPTY);
+            self.counts[axis][..self.used].fill(0);
         }
     }
 
-    fn of(boxes: &[Box3], binning: &Binning) -> Bins {
-        let mut bins = Bins::empty();
+    fn add(&mut self, boxes: &[Box3], binning: &Binning) {
         for b in boxes {
-            let bin = binning.bin(b.centre()).to_array();
-            for (axis, &bin) in bin.iter().enumerate() {
-                let slot = bin as usize;
-                bins.bounds[axis][slot] = bins.bounds[axis][slot].union(*b);
-                bins.counts[axis][slot] += 1;
+            for (axis, slot) in binning.bin(b.centre()).into_iter().enumerate() {
+                self.bounds[axis][slot] = self.bounds[axis][slot].union(*b);
+                self.counts[axis][slot] += 1;
             }
         }
-        bins
     }
 
-    fn merge(mut self, other: Bins) -> Bins {
+    fn merge(mut self: Box<Bins>, other: Box<Bins>) -> Box<Bins> {
         for axis in 0..3 {
-            for slot in 0..MAX_BINS as usize {
+            for slot in 0..self.used {
                 self.bounds[axis][slot] = self.bounds[axis][slot].union(other.bounds[axis][slot]);
                 self.counts[axis][slot] += other.counts[axis][slot];
             }
@@ -267,12 +289,12 @@ impl Bins {
 struct Plane {
     binning: Binning,
     axis: usize,
-    bin: u32,
+    bin: usize,
 }
 
 impl Plane {
     fn goes_left(&self, sphere: &Box3) -> bool {
-        self.binning.bin(sphere.centre()).to_array()[self.axis] < self.bin
+        self.binning.bin(sphere.centre())[self.axis] < self.bin
     }
 }
 
@@ -388,11 +410,11 @@ impl Builder {
     fn build_part(&self, spheres: NodeSpheres<'_>) -> Part {
         if spheres.len() < PARALLEL_SUBTREE {
             let mut nodes = vec![UNFILLED];
-            self.build_subtree(spheres, &mut nodes, 0);
+            self.build_subtree(spheres, &mut Bins::new(self.bins), &mut nodes, 0);
             return Part::Subtree(nodes);
         }
         let bounds = spheres.bounds();
-        match self.split(spheres) {
+        match self.split(spheres, &mut Bins::new(self.bins)) {
             Err(leaf) => Part::Subtree(vec![leaf.leaf()]),
             Ok((left, right)) => Part::Fork {
                 bounds,
@@ -406,26 +428,37 @@ impl Builder {
 
     /// Builds the subtree over `spheres` into `nodes`, its root at `slot`, children as appended
     /// pairs, depth first.
-    fn build_subtree(&self, spheres: NodeSpheres<'_>, nodes: &mut Vec<Node>, slot: usize) {
+    fn build_subtree(
+        &self,
+        spheres: NodeSpheres<'_>,
+        bins: &mut Box<Bins>,
+        nodes: &mut Vec<Node>,
+        slot: usize,
+    ) {
         let bounds = spheres.bounds();
-        match self.split(spheres) {
+        match self.split(spheres, bins) {
             Err(leaf) => nodes[slot] = leaf.leaf(),
             Ok((left, right)) => {
                 let pair = nodes.len();
                 nodes[slot] = Node::interior(bounds, index(pair));
                 nodes.extend([UNFILLED; 2]);
-                self.build_subtree(left, nodes, pair);
-                self.build_subtree(right, nodes, pair + 1);
+                self.build_subtree(left, bins, nodes, pair);
+                self.build_subtree(right, bins, nodes, pair + 1);
             }
         }
     }
 
     /// Partitions a node's spheres into two non-empty halves, or gives them back as a leaf.
-    fn split<'a>(&self, spheres: NodeSpheres<'a>) -> Result<Halves<'a>, NodeSpheres<'a>> {
+    /// `bins` is scratch space.
+    fn split<'a>(
+        &self,
+        spheres: NodeSpheres<'a>,
+        bins: &mut Box<Bins>,
+    ) -> Result<Halves<'a>, NodeSpheres<'a>> {
         if spheres.len() <= self.max_leaf {
             return Err(spheres);
         }
-        let (mid, left, right) = match self.best_plane(spheres.boxes, &spheres.extent) {
+        let (mid, left, right) = match self.best_plane(spheres.boxes, &spheres.extent, bins) {
             Some(plane) => partition(spheres.boxes, spheres.indices, |b| plane.goes_left(b)),
             None => {
                 // Every centre is the same point: no plane separates them, so halve the range
@@ -440,18 +473,22 @@ impl Builder {
 
     /// The bin boundary of least SAH cost over the axes along which the centres spread, or
     /// `None` when they are all one point. Ties go to the lower axis, then the lower bin.
-    fn best_plane(&self, boxes: &[Box3], extent: &Extent) -> Option<Plane> {
-        let binning = Binning::new(&extent.centres, self.bins);
+    fn best_plane(&self, boxes: &[Box3], extent: &Extent, bins: &mut Box<Bins>) -> Option<Plane> {
+        // A node of few spheres gets as many bins as spheres: more could only be empty.
+        let used = self.bins.min(index(boxes.len()));
+        let binning = Binning::new(&extent.centres, used);
         if binning.scale.cmpeq(Vec3A::ZERO).all() {
             return None;
         }
-        let bins = pass(
+        bins.clear(used as usize);
+        pass(
             boxes,
-            |chunk| Bins::of(chunk, &binning),
-            Bins::empty,
+            bins,
+            |bins, chunk| bins.add(chunk, &binning),
+            || Bins::new(used),
             Bins::merge,
         );
-        let used = self.bins as usize;
+        let used = used as usize;
         let mut best: Option<(f32, Plane)> = None;
         for axis in (0..3).filter(|&axis| binning.scale[axis] > 0.0) {
             let (bounds, counts) = (&bins.bounds[axis][..used], &bins.counts[axis][..used]);
@@ -473,8 +510,14 @@ impl Builder {
                 }
                 let cost = union.area() * count as f32 + right_area * right_count as f32;
                 if best.is_none_or(|(best_cost, _)| cost < best_cost) {
-                    let bin = i as u32;
-                    best = Some((cost, Plane { binning, axis, bin }));
+                    best = Some((
+                        cost,
+                        Plane {
+                            binning,
+                            axis,
+                            bin: i,
+                        },
+                    ));
                 }
             }
         }
@@ -484,23 +527,25 @@ impl Builder {
 
 /// Moves the spheres for which `goes_left` holds to the front (boxes and indices together),
 /// returning how many there are and the extents of both sides.
+///
+/// Lomuto's scheme without a branch on the outcome, which for a good split is a coin toss:
+/// every sphere is swapped with the one at the front boundary, which advances past it when it
+/// goes left.
 fn partition(
     boxes: &mut [Box3],
     indices: &mut [u32],
     goes_left: impl Fn(&Box3) -> bool,
 ) -> (usize, Extent, Extent) {
-    let (mut left, mut right) = (Extent::EMPTY, Extent::EMPTY);
-    let (mut front, mut back) = (0, boxes.len());
-    while front < back {
-        if goes_left(&boxes[front]) {
-            left.add(&boxes[front]);
-            front += 1;
-        } else {
-            back -= 1;
-            boxes.swap(front, back);
-            indices.swap(front, back);
-            right.add(&boxes[back]);
-        }
+    // [right, left], indexed by `goes_left`.
+    let mut sides = [Extent::EMPTY; 2];
+    let mut front = 0;
+    for i in 0..boxes.len() {
+        let sphere = boxes[i];
+        let left = usize::from(goes_left(&sphere));
+        boxes.swap(front, i);
+        indices.swap(front, i);
+        sides[left].add(&sphere);
+        front += left;
     }
-    (front, left, right)
+    (front, sides[1], sides[0])
 }

@@ -307,22 +307,13 @@ pub fn sphere_bounds(sphere: &Sphere, pad_scale: f32) -> Aabb {
 /// The relative padding, 2^-19 = 32u: twice the 16u that bounds the quadratic's error.
 const PAD: f64 = 1.0 / (1u32 << 19) as f64;
 
-/// The largest f32 not above `x`.
+/// An f32 not above `x`: the nearest one, stepped down. One ulp looser than the largest such
+/// f32 at worst, and without a data-dependent branch (it was a coin toss, and mispredicted).
 fn round_down(x: f64) -> f32 {
-    let nearest = x as f32;
-    if f64::from(nearest) > x {
-        nearest.next_down()
-    } else {
-        nearest
-    }
+    (x as f32).next_down()
 }
 
-/// The smallest f32 not below `x`.
+/// An f32 not below `x` (see [`round_down`]).
 fn round_up(x: f64) -> f32 {
-    let nearest = x as f32;
-    if f64::from(nearest) < x {
-        nearest.next_up()
-    } else {
-        nearest
-    }
+    (x as f32).next_up()
 }
