@@ -5,8 +5,7 @@
 //! the bin boundary of least SAH cost (`area(left) * count(left) + area(right) *
 //! count(right)`) over the three axes. A node of at most `max_leaf` spheres is a leaf; a larger
 //! one is always split, in the middle of its range when every centre is the same point and no
-//! plane can separate them, so no leaf ever holds
-//! more than `max_leaf`.
+//! plane can separate them, so no leaf ever holds more than `max_leaf`.
 //!
 //! The spheres' boxes and indices are partitioned in place, so every subtree owns a contiguous
 //! range of [`Bvh::order`]. Subtrees of a few thousand spheres and more are built in parallel

@@ -15,18 +15,23 @@ pub(super) fn refit(bvh: &mut Bvh, spheres: &[Sphere], camera: Vec3) {
         "a refit keeps the tree's spheres: it needs as many as the tree holds"
     );
     let origins = ray_origin_bounds(spheres, camera);
+    // The padded boxes first, in scene order: leaves gather spheres in random order, and a
+    // gather that only loads a box keeps many cache misses in flight where one that also
+    // computes the padding (f64, a square root) stalls on each (about 4x slower for 10^6
+    // spheres here).
+    let boxes: Vec<Aabb> = spheres
+        .par_iter()
+        .map(|sphere| sphere_bounds(sphere, origin_reach(&origins, sphere.center)))
+        .collect();
     let order = &bvh.order;
-    // Leaves first, in parallel: each is the union of its spheres' padded boxes.
+    // Leaves next, in parallel: each is the union of its spheres' boxes.
     bvh.nodes
         .par_iter_mut()
         .filter(|node| node.is_leaf())
         .for_each(|leaf| {
             let bounds = order[leaf.spheres()]
                 .iter()
-                .map(|&i| {
-                    let sphere = &spheres[i as usize];
-                    sphere_bounds(sphere, origin_reach(&origins, sphere.center))
-                })
+                .map(|&i| boxes[i as usize])
                 .fold(Aabb::EMPTY, Aabb::union);
             leaf.set_bounds(bounds);
         });
