@@ -208,11 +208,11 @@ impl Default for BuildOptions {
 /// A binary BVH over a scene's spheres.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bvh {
-    /// nodes[0] is the root; children always come after their parent. Empty for a scene without
+    /// `nodes[0]` is the root; children always come after their parent. Empty for a scene without
     /// spheres.
     pub nodes: Vec<Node>,
-    /// Sphere indices (into scene.spheres) in leaf order: leaf n holds order[first .. first +
-    /// count].
+    /// Sphere indices (into `scene.spheres`) in leaf order: leaf n holds `order[first .. first +
+    /// count]`.
     pub order: Vec<u32>,
 }
 
