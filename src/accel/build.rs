@@ -20,6 +20,7 @@ use wide::f32x4;
 
 use super::{
     origin_reach, ray_origin_bounds, sphere_bounds, Aabb, BuildOptions, Bvh, Node, MAX_BINS,
+    MAX_DEPTH,
 };
 use crate::scene::Sphere;
 
@@ -38,6 +39,10 @@ const UNFILLED: Node = Node {
     max: Vec3::ZERO,
     count: 0,
 };
+
+/// The depth from which nodes are halved rather than split by the SAH: halving 2^32 spheres
+/// takes 32 more levels, so no tree is deeper than `MAX_DEPTH`.
+const SAH_DEPTH: usize = MAX_DEPTH - 32;
 
 pub(super) fn build(spheres: &[Sphere], camera: Vec3, options: &BuildOptions) -> Bvh {
     assert!(
@@ -67,12 +72,15 @@ pub(super) fn build(spheres: &[Sphere], camera: Vec3, options: &BuildOptions) ->
         max_leaf: options.max_leaf as usize,
         bins: options.bins,
     };
-    let part = builder.build_part(NodeSpheres {
-        boxes: &mut boxes,
-        indices: &mut order,
-        begin: 0,
-        extent,
-    });
+    let part = builder.build_part(
+        0,
+        NodeSpheres {
+            boxes: &mut boxes,
+            indices: &mut order,
+            begin: 0,
+            extent,
+        },
+    );
     let mut nodes = Vec::with_capacity(part.node_count());
     nodes.push(UNFILLED);
     part.lay_out(&mut nodes, 0);
@@ -406,20 +414,20 @@ impl<'a> NodeSpheres<'a> {
 
 impl Builder {
     /// The subtree over `spheres`, forking while it is large.
-    fn build_part(&self, spheres: NodeSpheres<'_>) -> Part {
+    fn build_part(&self, depth: usize, spheres: NodeSpheres<'_>) -> Part {
         if spheres.len() < PARALLEL_SUBTREE {
             let mut nodes = vec![UNFILLED];
-            self.build_subtree(spheres, &mut Bins::new(self.bins), &mut nodes, 0);
+            self.build_subtree(depth, spheres, &mut Bins::new(self.bins), &mut nodes, 0);
             return Part::Subtree(nodes);
         }
         let bounds = spheres.bounds();
-        match self.split(spheres, &mut Bins::new(self.bins)) {
+        match self.split(depth, spheres, &mut Bins::new(self.bins)) {
             Err(leaf) => Part::Subtree(vec![leaf.leaf()]),
             Ok((left, right)) => Part::Fork {
                 bounds,
                 children: Box::new(rayon::join(
-                    || self.build_part(left),
-                    || self.build_part(right),
+                    || self.build_part(depth + 1, left),
+                    || self.build_part(depth + 1, right),
                 )),
             },
         }
@@ -429,39 +437,49 @@ impl Builder {
     /// pairs, depth first.
     fn build_subtree(
         &self,
+        depth: usize,
         spheres: NodeSpheres<'_>,
         bins: &mut Box<Bins>,
         nodes: &mut Vec<Node>,
         slot: usize,
     ) {
         let bounds = spheres.bounds();
-        match self.split(spheres, bins) {
+        match self.split(depth, spheres, bins) {
             Err(leaf) => nodes[slot] = leaf.leaf(),
             Ok((left, right)) => {
                 let pair = nodes.len();
                 nodes[slot] = Node::interior(bounds, index(pair));
                 nodes.extend([UNFILLED; 2]);
-                self.build_subtree(left, bins, nodes, pair);
-                self.build_subtree(right, bins, nodes, pair + 1);
+                self.build_subtree(depth + 1, left, bins, nodes, pair);
+                self.build_subtree(depth + 1, right, bins, nodes, pair + 1);
             }
         }
     }
 
-    /// Partitions a node's spheres into two non-empty halves, or gives them back as a leaf.
-    /// `bins` is scratch space.
+    /// Partitions the spheres of a node at `depth` into two non-empty halves, or gives them
+    /// back as a leaf. `bins` is scratch space.
     fn split<'a>(
         &self,
+        depth: usize,
         spheres: NodeSpheres<'a>,
         bins: &mut Box<Bins>,
     ) -> Result<Halves<'a>, NodeSpheres<'a>> {
         if spheres.len() <= self.max_leaf {
             return Err(spheres);
         }
-        let (mid, left, right) = match self.best_plane(spheres.boxes, &spheres.extent, bins) {
+        // Past SAH_DEPTH (a pathological layout, such as sizes growing geometrically, where
+        // each plane cuts off a few spheres) the range is halved, so the tree stays within the
+        // traversal stacks' MAX_DEPTH whatever the scene.
+        let plane = if depth < SAH_DEPTH {
+            self.best_plane(spheres.boxes, &spheres.extent, bins)
+        } else {
+            None
+        };
+        let (mid, left, right) = match plane {
             Some(plane) => partition(spheres.boxes, spheres.indices, |b| plane.goes_left(b)),
             None => {
-                // Every centre is the same point: no plane separates them, so halve the range
-                // to keep leaves bounded.
+                // Every centre is the same point (or the tree is deep already): halve the
+                // range to keep leaves bounded.
                 let mid = spheres.len() / 2;
                 let (front, back) = spheres.boxes.split_at(mid);
                 (mid, Extent::of(front), Extent::of(back))

@@ -254,6 +254,52 @@ fn spheres_sharing_a_centre_still_make_small_leaves() {
     }
 }
 
+/// The depth of the deepest leaf (the root at 0).
+fn depth(bvh: &Bvh) -> usize {
+    let mut deepest = 0;
+    let mut stack = vec![(0usize, 0usize)];
+    while let Some((node, depth)) = stack.pop() {
+        deepest = deepest.max(depth);
+        let node = &bvh.nodes[node];
+        if !node.is_leaf() {
+            let first = node.first as usize;
+            stack.extend([(first, depth + 1), (first + 1, depth + 1)]);
+        }
+    }
+    deepest
+}
+
+#[test]
+fn sizes_growing_geometrically_stay_within_the_traversal_depth() {
+    // Each sphere 10% farther out than the last, from 10^-29 to 10^29: the bins are even
+    // slices of the centres' range, so each split cuts off only the farthest few dozen and
+    // the tree is deeper than a balanced one (22 levels for 1400 spheres, against 11).
+    let spheres: Vec<Sphere> = (-700..700)
+        .map(|i| Sphere {
+            center: Vec3::new(1.1f32.powi(i), 0.0, 0.0),
+            radius: 0.01 * 1.1f32.powi(i),
+            color: Vec3::ONE,
+            specular: None,
+            reflective: 0.0,
+        })
+        .collect();
+    let bvh = Bvh::build(
+        &spheres,
+        Vec3::ZERO,
+        &BuildOptions {
+            max_leaf: 1,
+            bins: 16,
+        },
+    );
+    check_tree(&bvh, &spheres, Vec3::ZERO, 1);
+    let depth = depth(&bvh);
+    assert!(
+        depth > 20,
+        "the layout is not deep enough to be a test: {depth}"
+    );
+    assert!(depth < MAX_DEPTH, "depth {depth}");
+}
+
 #[test]
 fn the_linear_tree_is_one_leaf_that_culls_nothing() {
     let (spheres, _) = random_spheres(2, 300);
