@@ -70,14 +70,20 @@ fn check_summary(summary: &Value, rays: f64) {
     );
 }
 
-fn check_frames(frames: &Value, threads: &[u64]) {
+/// Full-frame rows: per thread count, per structure of `accels`, scalar then packet.
+fn check_frames(frames: &Value, threads: &[u64], accels: &[&str]) {
     let frames = frames.as_array().expect("frames is a list");
-    assert_eq!(frames.len(), 2 * threads.len(), "{frames:?}");
-    for (pair, &threads) in frames.chunks(2).zip(threads) {
+    assert_eq!(frames.len(), 2 * threads.len() * accels.len(), "{frames:?}");
+    let series = threads
+        .iter()
+        .flat_map(|&threads| accels.iter().map(move |&accel| (threads, accel)));
+    for (pair, (threads, accel)) in frames.chunks(2).zip(series) {
         assert_eq!(field(&pair[0], "backend"), "scalar");
         assert_eq!(field(&pair[1], "backend"), "packet");
         for row in pair {
             assert_eq!(number(row, "threads"), threads as f64);
+            assert_eq!(field(row, "accel"), accel);
+            assert!(number(row, "build_seconds") >= 0.0);
             let rays = field(row, "rays");
             let total = number(rays, "total");
             assert_eq!(
@@ -132,15 +138,21 @@ fn a_tiny_benchmark_writes_every_field() {
         (1.0, 0.0)
     );
     assert_eq!(number(config, "max_seconds"), 300.0);
+    assert_eq!(number(config, "max_frame_seconds"), 10.0);
+    assert_eq!(field(config, "accels"), &serde_json::json!(["auto"]));
+    assert_eq!(field(config, "layout"), "random");
     assert!(field(config, "seed").is_u64() && field(config, "replay") == true);
 
     assert!(field(&report, "warnings").is_array());
     assert_eq!(field(&report, "interrupted"), false);
     assert!(number(&report, "estimated_seconds") > 0.0);
     assert!(number(&report, "elapsed_seconds") > 0.0);
-    check_frames(field(&report, "frames"), &[1]);
+    check_frames(field(&report, "frames"), &[1], &["none"]);
+    assert_eq!(field(&report, "skipped"), &serde_json::json!([]));
+    assert_eq!(field(&report, "notes"), &serde_json::json!([]));
 
     let replay = field(&report, "replay");
+    assert_eq!(field(replay, "accel"), "none", "auto on 4 spheres");
     assert_eq!(
         field(replay, "rays"),
         field(&report["frames"][0], "rays"),
@@ -174,6 +186,9 @@ fn the_table_has_a_header_and_a_row_per_backend() {
         " build",
         "16x8, depth 3",
         "| speedup |",
+        "| accel |",
+        "| build s |",
+        "accel auto; frame budget 10 s",
     ] {
         assert!(table.contains(expected), "{expected:?} in\n{table}");
     }
@@ -184,7 +199,7 @@ fn the_table_has_a_header_and_a_row_per_backend() {
     assert!(!table.contains("Trace only"), "--no-replay: {table}");
     // Not a terminal: progress is plain lines, one per run.
     assert!(
-        stderr(&output).contains("[4/4] packet, 2 threads"),
+        stderr(&output).contains("[4/4] packet, none, 2 threads"),
         "{}",
         stderr(&output)
     );
@@ -222,17 +237,28 @@ fn a_sweep_writes_a_table_a_plot_and_its_json() {
             (number(point, "scene.width"), number(point, "scene.height")),
             (16.0, 8.0)
         );
-        check_frames(field(point, "frames"), &[1]);
+        check_frames(field(point, "frames"), &[1], &["none"]);
+        assert_eq!(field(point, "skipped"), &serde_json::json!([]));
     }
-    let svg = std::fs::read_to_string(&plot).expect("the plot is written");
+    assert_eq!(field(&points[2], "scene.name"), "random scene, 8 spheres");
+    check_plot(
+        &plot,
+        &[
+            "Mrays/s",
+            "speedup",
+            "scalar, none, 1 thread",
+            "packet, none, 1 thread",
+            "random layout",
+            "(log scale)",
+        ],
+    );
+}
+
+/// The SVG at `path`: whole, and with every `expected` text.
+fn check_plot(path: &Path, expected: &[&str]) {
+    let svg = std::fs::read_to_string(path).expect("the plot is written");
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
-    for expected in [
-        "Mrays/s",
-        "speedup",
-        "scalar, 1 thread",
-        "packet, 1 thread",
-        "(log scale)",
-    ] {
+    for expected in expected {
         assert!(svg.contains(expected), "{expected:?} in the plot");
     }
 }
@@ -263,10 +289,111 @@ fn depth_and_size_sweeps_vary_the_scene() {
     assert_eq!(sizes, ["8x4", "16x8"], "a bare width keeps the aspect");
 }
 
+#[test]
+fn a_sweep_measures_every_structure_of_the_list_on_a_field() {
+    let folder = tempfile::tempdir().unwrap();
+    let plot = folder.path().join("field.svg");
+    let report = bench_json(
+        folder.path(),
+        &[
+            "--threads",
+            "1,2",
+            "--sweep",
+            "spheres=2,40",
+            "--accel",
+            "bvh,none",
+            "--layout",
+            "field",
+            "--plot",
+            plot.to_str().unwrap(),
+        ],
+    );
+    let config = field(&report, "config");
+    assert_eq!(field(config, "accels"), &serde_json::json!(["bvh", "none"]));
+    assert_eq!(field(config, "layout"), "field");
+    let points = report["sweeps"][0]["points"].as_array().unwrap();
+    assert_eq!(points.len(), 2);
+    for point in points {
+        check_frames(field(point, "frames"), &[1, 2], &["bvh", "none"]);
+        assert_eq!(field(point, "skipped"), &serde_json::json!([]));
+    }
+    assert_eq!(field(&points[1], "scene.name"), "field scene, 40 spheres");
+    check_plot(
+        &plot,
+        &[
+            "packet, bvh, 1 thread",
+            "scalar, none, 2 threads",
+            "packet / scalar, bvh, 1 thread",
+            "packet / scalar, none, 2 threads",
+            "field layout",
+        ],
+    );
+}
+
+/// The frame budget by prediction, not by the clock: one sphere at 16x8 takes microseconds a
+/// frame, a million through the plain loop at least 128 million sphere tests (seconds), so with
+/// a budget of 10 ms the plain loop runs at the first point and is left out at the second,
+/// whatever the machine.
+#[test]
+fn the_frame_budget_leaves_the_plain_loop_out_of_larger_scenes() {
+    let folder = tempfile::tempdir().unwrap();
+    let json = folder.path().join("bench.json");
+    let args = [
+        &TINY[..],
+        &[
+            "--threads",
+            "1",
+            "--sweep",
+            "spheres=1,1000000",
+            "--accel",
+            "none",
+            "--max-frame-seconds",
+            "0.01",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+    ]
+    .concat();
+    let output = raypack(&args);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(number(&report, "config.max_frame_seconds"), 0.01);
+    let points = report["sweeps"][0]["points"].as_array().unwrap();
+    check_frames(field(&points[0], "frames"), &[1], &["none"]);
+    assert_eq!(field(&points[0], "skipped"), &serde_json::json!([]));
+    assert_eq!(field(&points[1], "frames"), &serde_json::json!([]));
+    let skipped = field(&points[1], "skipped").as_array().unwrap();
+    let series: Vec<(&str, &str)> = skipped
+        .iter()
+        .map(|s| (s["backend"].as_str().unwrap(), s["accel"].as_str().unwrap()))
+        .collect();
+    assert_eq!(series, [("scalar", "none"), ("packet", "none")]);
+    for skipped in skipped {
+        assert!(number(skipped, "predicted_seconds") > 0.01, "{skipped}");
+    }
+    let notes = field(&report, "notes").as_array().unwrap();
+    assert_eq!(notes.len(), 2, "{notes:?}");
+    assert!(notes[0]
+        .as_str()
+        .unwrap()
+        .starts_with("spheres=1000000: scalar, none left out from here on: "));
+
+    let table = String::from_utf8_lossy(&output.stdout);
+    let skipped_rows = table.lines().filter(|line| {
+        line.starts_with("| 1000000 |") && line.contains("skipped: over the frame budget")
+    });
+    assert_eq!(skipped_rows.count(), 2, "{table}");
+    assert!(
+        table.contains("Note: spheres=1000000: packet, none left out"),
+        "{table}"
+    );
+    assert!(stderr(&output).contains("note: spheres=1000000: scalar, none left out"));
+}
+
 /// The refusals: exit 2 (usage), a message that says what is wrong, nothing traced.
 #[test]
 fn malformed_requests_exit_2_and_say_why() {
-    let cases: [(&[&str], &str); 9] = [
+    let cases: [(&[&str], &str); 13] = [
         (&["--sweep", "spheres="], "no values after \"=\""),
         (&["--sweep", "depth=5..2"], "the range 5..2 is empty"),
         (&["--sweep", "bogus=1"], "unknown parameter \"bogus\""),
@@ -279,6 +406,16 @@ fn malformed_requests_exit_2_and_say_why() {
         ),
         (&["--plot", "out.png", "--sweep", "depth=0"], "SVG"),
         (&["--plot", "out.svg"], "add --sweep"),
+        (
+            &["--accel", "bvh,fast"],
+            "--accel \"bvh,fast\": \"fast\" is not an acceleration structure (auto, bvh or none)",
+        ),
+        (&["--accel", "none,none"], "none is given twice"),
+        (&["--accel", ""], "\"\" is not an acceleration structure"),
+        (
+            &["--layout", "field", "--sweep", "depth=0"],
+            "--layout field lays out the scenes of a sphere sweep",
+        ),
     ];
     for (extra, message) in cases {
         // Without TINY's --runs, which one case sets; every case fails before a run.

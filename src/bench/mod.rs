@@ -10,9 +10,11 @@
 //! * Sweeps ([`sweep`]): the full-frame comparison over sphere counts, image sizes or depths,
 //!   tabled and plotted ([`plot`]).
 //!
-//! Before anything is timed, [`Plan::estimate`] renders a small copy of every scene to predict
-//! how long the whole benchmark will take, so a request that would run for hours is refused in
-//! a second instead ([`Plan::check_budget`]).
+//! Before anything is timed, [`Plan::estimate`] renders small copies of every scene to predict
+//! each series' frame ([`schedule`]): a series (a backend through an acceleration structure)
+//! whose single-thread frame would take longer than the frame budget is left out from that
+//! scene on, and a benchmark whose whole predicted time is over its budget is refused in a few
+//! seconds instead of running for hours ([`Plan::check_budget`]).
 //!
 //! The figures are a [`Report`]: printed as Markdown tables by [`report`], and serialised as
 //! JSON with the field names documented on each type.
@@ -21,6 +23,7 @@ pub mod plot;
 pub mod progress;
 pub mod replay;
 pub mod report;
+pub mod schedule;
 pub mod sweep;
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -29,10 +32,11 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::render::{self, Accel, Backend, RayCounts, MAX_THREADS};
-use crate::scene::{RenderOverrides, Scene};
+use crate::scene::Scene;
 use progress::Progress;
 use replay::Replay;
-use sweep::{Point, Sweep};
+use schedule::{Lineup, Measure, Series, Skipped};
+use sweep::{Layout, Point, Sweep};
 
 /// What a benchmark runs.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -49,34 +53,71 @@ pub struct Config {
     pub seed: u64,
     /// Whether to measure the trace-only replay (single-scene benchmarks only).
     pub replay: bool,
-    /// The acceleration structure every render uses (`auto` resolves per scene).
-    #[serde(serialize_with = "serialize_accel")]
-    pub accel: Accel,
+    /// The acceleration structures to measure, each with both backends (`auto` resolves per
+    /// scene; two that resolve alike are measured once).
+    #[serde(serialize_with = "serialize_accels")]
+    pub accels: Vec<Accel>,
+    /// The layout of a sphere sweep's scenes: "random" or "field".
+    #[serde(serialize_with = "serialize_layout")]
+    pub layout: Layout,
+    /// The frame budget: a series whose single-thread frame (build included) is predicted to
+    /// take longer is left out from that scene on.
+    pub max_frame_seconds: f64,
 }
 
-fn serialize_accel<S: serde::Serializer>(accel: &Accel, serializer: S) -> Result<S::Ok, S::Error> {
-    serializer.serialize_str(accel.name())
+fn serialize_accels<S: serde::Serializer>(
+    accels: &[Accel],
+    serializer: S,
+) -> Result<S::Ok, S::Error> {
+    serializer.collect_seq(accels.iter().map(|accel| accel.name()))
+}
+
+fn serialize_layout<S: serde::Serializer>(
+    layout: &Layout,
+    serializer: S,
+) -> Result<S::Ok, S::Error> {
+    serializer.serialize_str(layout.name())
+}
+
+/// Parses `--accel`: a comma-separated list of `auto`, `bvh` and `none`.
+pub fn parse_accels(list: &str) -> Result<Vec<Accel>, String> {
+    let accel = |item: &str| Accel::ALL.into_iter().find(|accel| accel.name() == item);
+    parse_list(
+        "--accel",
+        list,
+        accel,
+        "an acceleration structure (auto, bvh or none)",
+    )
 }
 
 /// Parses `--threads`: a comma-separated list of thread counts, each at least 1.
 pub fn parse_threads(list: &str) -> Result<Vec<usize>, String> {
-    let mut threads = Vec::new();
-    for item in list.split(',').map(str::trim) {
-        let count = item
-            .parse::<usize>()
-            .ok()
-            .filter(|n| (1..=MAX_THREADS).contains(n))
-            .ok_or_else(|| {
-                format!(
-                    "--threads {list:?}: {item:?} is not a thread count (a whole number from 1 to {MAX_THREADS})"
-                )
-            })?;
-        if threads.contains(&count) {
-            return Err(format!("--threads {list:?}: {count} is given twice"));
+    let count = |item: &str| {
+        let count = item.parse::<usize>().ok();
+        count.filter(|n| (1..=MAX_THREADS).contains(n))
+    };
+    let allowed = format!("a thread count (a whole number from 1 to {MAX_THREADS})");
+    parse_list("--threads", list, count, &allowed)
+}
+
+/// The values of `option`'s comma-separated `list`, each parsed by `item` and given once; an
+/// item `item` refuses is named in the error, with what is `allowed`.
+fn parse_list<T: PartialEq>(
+    option: &str,
+    list: &str,
+    item: impl Fn(&str) -> Option<T>,
+    allowed: &str,
+) -> Result<Vec<T>, String> {
+    let mut values = Vec::new();
+    for text in list.split(',').map(str::trim) {
+        let value =
+            item(text).ok_or_else(|| format!("{option} {list:?}: {text:?} is not {allowed}"))?;
+        if values.contains(&value) {
+            return Err(format!("{option} {list:?}: {text} is given twice"));
         }
-        threads.push(count);
+        values.push(value);
     }
-    Ok(threads)
+    Ok(values)
 }
 
 /// The default thread counts: one, and one per core when there are several.
@@ -225,7 +266,7 @@ impl Summary {
     }
 }
 
-/// One backend at one thread count, over full frames.
+/// One backend through one structure at one thread count, over full frames.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FrameRow {
     /// "scalar" or "packet".
@@ -238,8 +279,9 @@ pub struct FrameRow {
     /// Rays of one frame.
     pub rays: Rays,
     pub seconds: Summary,
-    /// Scalar median time over this row's median time at the same thread count (1 for the
-    /// scalar row); `null` when the other backend did not finish a run.
+    /// Scalar median time over this row's median time, through the same structure at the same
+    /// thread count (1 for the scalar row); `null` when the scalar backend did not run (left out
+    /// over the frame budget, or interrupted).
     pub speedup: Option<f64>,
 }
 
@@ -252,6 +294,8 @@ pub struct SweepPoint {
     pub x: f64,
     pub scene: SceneInfo,
     pub frames: Vec<FrameRow>,
+    /// The series left out of this point over the frame budget.
+    pub skipped: Vec<Skipped>,
 }
 
 /// A whole sweep.
@@ -280,7 +324,12 @@ pub struct Report {
     pub elapsed_seconds: f64,
     /// Full-frame rows of the scene (empty when sweeping).
     pub frames: Vec<FrameRow>,
-    /// Trace-only figures of the scene, on one thread (`null` when sweeping or skipped).
+    /// The scene's series left out over the frame budget (empty when sweeping).
+    pub skipped: Vec<Skipped>,
+    /// Which series were left out over the frame budget, and from where, in words.
+    pub notes: Vec<String>,
+    /// Trace-only figures of the scene, on one thread, through the first structure whose two
+    /// backends both run (`null` when sweeping or skipped).
     pub replay: Option<Replay>,
     pub sweeps: Vec<SweepReport>,
 }
@@ -294,15 +343,24 @@ pub struct Plan {
     sweeps: Vec<(&'static str, Vec<Point>)>,
 }
 
-/// The number of pixels a probe renders at most, to estimate the time of a full frame.
-const PROBE_PIXELS: u64 = 128 * 128;
+/// What a benchmark will run, decided by [`Plan::estimate`] before anything is timed: the
+/// lineup of every scene (the one scene, or every sweep's points in order) and the predicted
+/// seconds of the whole.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Schedule {
+    lineups: Vec<Lineup>,
+    pub seconds: f64,
+}
 
 impl Plan {
     /// Makes the scenes of `sweeps` from `scene` (a sweep replaces the single-scene benchmark).
     pub fn new(name: &str, scene: Scene, config: Config, sweeps: &[Sweep]) -> Result<Plan, String> {
         let sweeps = sweeps
             .iter()
-            .map(|sweep| Ok((sweep.parameter.name(), sweep.points(&scene, config.seed)?)))
+            .map(|sweep| {
+                let points = sweep.points(&scene, config.seed, config.layout)?;
+                Ok((sweep.parameter.name(), points))
+            })
             .collect::<Result<_, String>>()?;
         Ok(Plan {
             machine: Machine::detect(),
@@ -313,82 +371,108 @@ impl Plan {
         })
     }
 
-    fn scenes(&self) -> Vec<&Scene> {
+    /// The scenes, in the groups along which a series' figures carry over: each sweep's points,
+    /// or the one scene.
+    fn scene_groups(&self) -> Vec<Vec<&Scene>> {
         if self.sweeps.is_empty() {
-            vec![&self.scene]
+            vec![vec![&self.scene]]
         } else {
             self.sweeps
                 .iter()
-                .flat_map(|(_, points)| points.iter().map(|point| &point.scene))
+                .map(|(_, points)| points.iter().map(|point| &point.scene).collect())
                 .collect()
         }
     }
 
     /// Timed and untimed runs in all, for the progress bar.
-    pub fn steps(&self) -> u64 {
+    pub fn steps(&self, schedule: &Schedule) -> u64 {
         let rounds = (self.config.warmup + self.config.runs) as u64;
-        let frames = self.scenes().len() as u64 * self.config.threads.len() as u64 * rounds * 2;
-        let replay = if self.replays() { 3 * rounds * 2 } else { 0 };
+        let series: u64 = schedule.lineups.iter().map(|l| l.runs.len() as u64).sum();
+        let frames = series * self.config.threads.len() as u64 * rounds;
+        let replay = match self.replayed(schedule.lineups.first()) {
+            Some(_) => 3 * rounds * 2,
+            None => 0,
+        };
         frames + replay
     }
 
-    fn replays(&self) -> bool {
-        self.config.replay && self.sweeps.is_empty()
+    /// The structure the trace-only replay goes through: the first of `lineup` (the single
+    /// scene's) with both backends running; `None` when sweeping or without a replay.
+    fn replayed(&self, lineup: Option<&Lineup>) -> Option<Accel> {
+        let lineup = lineup.filter(|_| self.config.replay && self.sweeps.is_empty())?;
+        let runs = |series: Series| lineup.runs.iter().any(|&(s, _)| s == series);
+        lineup.runs.iter().map(|(s, _)| s.accel).find(|&accel| {
+            Backend::ALL
+                .into_iter()
+                .all(|backend| runs(Series { backend, accel }))
+        })
     }
 
-    /// The predicted seconds of the whole benchmark: a probe of every scene at no more than
-    /// 128x128 pixels (`PROBE_PIXELS`) on one thread, scaled by pixel count, divided among the threads
-    /// that have a core each. Rays per pixel barely depend on the resolution (the probe sees
-    /// the same view, sampled more coarsely), so the scaling holds well for a guard rail.
-    pub fn estimate(&self) -> crate::Result<f64> {
-        let rounds = (self.config.warmup + self.config.runs) as f64;
-        let mut total = 0.0;
-        for scene in self.scenes() {
-            let frame = probe(scene, self.config.accel)?;
-            let parallel: f64 = self
-                .config
-                .threads
-                .iter()
-                .map(|&t| 1.0 / t.min(self.machine.cores).max(1) as f64)
-                .sum();
-            total += rounds * frame * parallel;
-            if self.replays() {
-                // Recording walks the frame once; replay traces it without shading.
-                total += frame + rounds * frame;
-            }
-        }
-        Ok(total)
+    /// The schedule of the benchmark: every series' single-thread frame predicted on every
+    /// scene by small renders ([`schedule::plan`]), those over `--max-frame-seconds` left out,
+    /// and the whole benchmark's predicted seconds, the frames divided among the threads that
+    /// have a core each. Rays per pixel barely depend on the resolution (a probe sees the same
+    /// view, sampled more coarsely), so the scaling holds well for a guard rail.
+    pub fn estimate(&self) -> crate::Result<Schedule> {
+        self.schedule(&mut schedule::probe)
     }
 
-    /// Refuses a benchmark estimated to take longer than `max_seconds`; returns the estimate.
-    /// The error is the command-line usage kind: it names what to change.
-    pub fn check_budget(&self, estimate: f64) -> Result<(), String> {
+    fn schedule(&self, measure: &mut Measure) -> crate::Result<Schedule> {
         let config = &self.config;
-        if estimate <= config.max_seconds {
+        let mut lineups = Vec::new();
+        for scenes in self.scene_groups() {
+            let budget = config.max_frame_seconds;
+            lineups.extend(schedule::plan(&scenes, &config.accels, budget, measure)?);
+        }
+        let rounds = (config.warmup + config.runs) as f64;
+        let parallel: f64 = config
+            .threads
+            .iter()
+            .map(|&t| 1.0 / t.min(self.machine.cores).max(1) as f64)
+            .sum();
+        let mut seconds = 0.0;
+        for lineup in &lineups {
+            let frames = lineup.runs.iter().map(|(_, frame)| frame.seconds());
+            seconds += rounds * parallel * frames.sum::<f64>();
+        }
+        if let Some(accel) = self.replayed(lineups.first()) {
+            // Recording walks the frame once; replay traces it without shading.
+            let through = lineups[0].runs.iter().filter(|(s, _)| s.accel == accel);
+            seconds += (1.0 + rounds) * through.map(|(_, frame)| frame.seconds()).sum::<f64>();
+        }
+        Ok(Schedule { lineups, seconds })
+    }
+
+    /// Refuses a benchmark whose `schedule` is predicted to take longer than `max_seconds`.
+    /// The error is the command-line usage kind: it names what to change.
+    pub fn check_budget(&self, schedule: &Schedule) -> Result<(), String> {
+        let config = &self.config;
+        if schedule.seconds <= config.max_seconds {
             return Ok(());
         }
+        let series: usize = schedule.lineups.iter().map(|l| l.runs.len()).sum();
         Err(format!(
-            "{} timed run{} and {} warm-up{} of both backends at {} thread count{} over {} scene{} \
-             would take about {} (estimated from a small render of each scene), more than \
-             --max-seconds {}; lower --runs, --warmup or the image size, or raise --max-seconds",
+            "{} timed run{} and {} warm-up{} of {} series (a backend through a structure, over \
+             every scene) at {} thread count{} would take about {} (estimated from small renders \
+             of each scene), more than --max-seconds {}; lower --runs, --warmup, the image size \
+             or --max-frame-seconds, or raise --max-seconds",
             config.runs,
             plural(config.runs),
             config.warmup,
             plural(config.warmup),
+            series,
             config.threads.len(),
             plural(config.threads.len()),
-            self.scenes().len(),
-            plural(self.scenes().len()),
-            duration(estimate),
+            duration(schedule.seconds),
             config.max_seconds,
         ))
     }
 
-    /// Runs the benchmark. `stop` (Ctrl-C) is checked between runs: when it is raised the
-    /// report holds the runs that finished and `interrupted` is set.
+    /// Runs the benchmark `schedule` lays out. `stop` (Ctrl-C) is checked between runs: when it
+    /// is raised the report holds the runs that finished and `interrupted` is set.
     pub fn run(
         &self,
-        estimated_seconds: f64,
+        schedule: &Schedule,
         stop: &AtomicBool,
         progress: &mut Progress,
     ) -> crate::Result<Report> {
@@ -400,31 +484,43 @@ impl Plan {
             config: self.config.clone(),
             warnings: warnings(&self.machine, &self.config),
             interrupted: false,
-            estimated_seconds,
+            estimated_seconds: schedule.seconds,
             elapsed_seconds: 0.0,
             frames: Vec::new(),
+            skipped: Vec::new(),
+            notes: Vec::new(),
             replay: None,
             sweeps: Vec::new(),
         };
         for warning in &report.warnings {
             progress.note(&format!("warning: {warning}"));
         }
+        report.notes = self.notes(schedule);
+        for note in &report.notes {
+            progress.note(&format!("note: {note}"));
+        }
+        let mut lineups = schedule.lineups.iter();
         if self.sweeps.is_empty() {
-            report.frames = compare(&self.scene, "", &self.config, stop, progress)?;
-            if self.replays() && !stop.load(Ordering::Relaxed) {
-                progress.note("raypack bench: recording one frame's rays for the replay");
-                let (bvh, _) = render::build(&self.scene, self.config.accel);
-                let recording = replay::record(&self.scene, &bvh);
-                let replayed = replay::replay(
-                    &self.scene,
-                    &bvh,
-                    &recording,
-                    self.config.warmup,
-                    self.config.runs,
-                    stop,
-                    progress,
-                );
-                report.replay = Some(replayed);
+            let lineup = lineups.next().expect("a lineup per scene");
+            report.skipped = lineup.skipped.clone();
+            report.frames = compare(&self.scene, "", lineup, &self.config, stop, progress)?;
+            if let Some(accel) = self.replayed(Some(lineup)) {
+                if !stop.load(Ordering::Relaxed) {
+                    progress.note("raypack bench: recording one frame's rays for the replay");
+                    let (bvh, _) = render::build(&self.scene, accel);
+                    let recording = replay::record(&self.scene, &bvh);
+                    let config = &self.config;
+                    let replayed = replay::replay(
+                        &self.scene,
+                        &bvh,
+                        accel,
+                        &recording,
+                        config,
+                        stop,
+                        progress,
+                    );
+                    report.replay = Some(replayed);
+                }
             }
         }
         for (parameter, points) in &self.sweeps {
@@ -432,17 +528,19 @@ impl Plan {
                 parameter,
                 points: Vec::new(),
             };
-            for point in points {
+            for (point, lineup) in points.iter().zip(lineups.by_ref()) {
                 if stop.load(Ordering::Relaxed) {
                     break;
                 }
                 let what = format!("{parameter}={}, ", point.label);
-                let frames = compare(&point.scene, &what, &self.config, stop, progress)?;
+                let frames = compare(&point.scene, &what, lineup, &self.config, stop, progress)?;
+                let name = scene_name(parameter, point, &self.config, &self.name);
                 sweep.points.push(SweepPoint {
                     label: point.label.clone(),
                     x: point.x,
-                    scene: SceneInfo::new(&scene_name(parameter, point, &self.name), &point.scene),
+                    scene: SceneInfo::new(&name, &point.scene),
                     frames,
+                    skipped: lineup.skipped.clone(),
                 });
             }
             report.sweeps.push(sweep);
@@ -453,114 +551,135 @@ impl Plan {
         progress.finish();
         Ok(report)
     }
+
+    /// A note for each series `schedule` leaves out over the frame budget, where it is first
+    /// left out: the scene, or the point of a sweep from which it is.
+    fn notes(&self, schedule: &Schedule) -> Vec<String> {
+        let groups: Vec<Vec<String>> = if self.sweeps.is_empty() {
+            vec![vec![String::new()]]
+        } else {
+            let labels = |(parameter, points): &(&str, Vec<Point>)| {
+                let label = |point: &Point| format!("{parameter}={}", point.label);
+                points.iter().map(label).collect()
+            };
+            self.sweeps.iter().map(labels).collect()
+        };
+        let mut lineups = schedule.lineups.iter();
+        let mut notes = Vec::new();
+        for labels in groups {
+            let mut before: &[Skipped] = &[];
+            for (label, lineup) in labels.iter().zip(lineups.by_ref()) {
+                let new = lineup.skipped.iter().filter(|skipped| {
+                    let same =
+                        |s: &Skipped| (s.backend, s.accel) == (skipped.backend, skipped.accel);
+                    !before.iter().any(same)
+                });
+                for skipped in new {
+                    let (where_, from) = if label.is_empty() {
+                        (String::new(), "")
+                    } else {
+                        (format!("{label}: "), " from here on")
+                    };
+                    notes.push(format!(
+                        "{where_}{}, {} left out{from}: a single-thread frame is predicted to \
+                         take {}, over --max-frame-seconds {}",
+                        skipped.backend,
+                        skipped.accel,
+                        duration(skipped.predicted_seconds),
+                        self.config.max_frame_seconds
+                    ));
+                }
+                before = &lineup.skipped;
+            }
+        }
+        let replay_asked = self.config.replay && self.sweeps.is_empty();
+        if replay_asked && self.replayed(schedule.lineups.first()).is_none() {
+            notes.push(
+                "no trace-only replay: no structure has both backends within the frame budget"
+                    .into(),
+            );
+        }
+        notes
+    }
 }
 
-fn scene_name(parameter: &str, point: &Point, base: &str) -> String {
+fn scene_name(parameter: &str, point: &Point, config: &Config, base: &str) -> String {
     if parameter == "spheres" {
-        format!("random scene, {} spheres", point.label)
+        format!("{} scene, {} spheres", config.layout.name(), point.label)
     } else {
         format!("{base}, {parameter} {}", point.label)
     }
 }
 
-/// Seconds of one single-threaded frame of `scene` with each backend, summed, from a render of
-/// at most [`PROBE_PIXELS`] pixels with the same framing.
-fn probe(scene: &Scene, accel: Accel) -> crate::Result<f64> {
-    let pixels = scene.pixel_count();
-    let scale = (PROBE_PIXELS as f64 / pixels as f64).sqrt().min(1.0);
-    let side = |n: u32| ((f64::from(n) * scale).round() as u32).max(1);
-    let (width, height) = (side(scene.render.width), side(scene.render.height));
-    let small = scene.clone().with_overrides(&RenderOverrides {
-        width: Some(width),
-        height: Some(height),
-        recursion_depth: None,
-    });
-    // The faster of two renders: the first pays for cold caches and page faults, which a
-    // small render magnifies, and the benchmark's own warm-up runs do not see.
-    let seconds = render::with_threads(1, || {
-        Backend::ALL
-            .map(|backend| {
-                (0..2)
-                    .map(|_| {
-                        let (_, stats) = render::render(&small, backend, accel);
-                        (stats.elapsed + stats.accel.build).as_secs_f64()
-                    })
-                    .fold(f64::INFINITY, f64::min)
-            })
-            .iter()
-            .sum::<f64>()
-    })?;
-    Ok(seconds * pixels as f64 / (u64::from(width) * u64::from(height)) as f64)
-}
-
-/// The full-frame comparison of `scene` at every thread count: warm-ups, then timed runs,
-/// alternating the backends run by run.
+/// The full-frame comparison of `scene` at every thread count, for the series of `lineup` that
+/// run: warm-ups, then timed runs, alternating the series run by run.
 fn compare(
     scene: &Scene,
     what: &str,
+    lineup: &Lineup,
     config: &Config,
     stop: &AtomicBool,
     progress: &mut Progress,
 ) -> crate::Result<Vec<FrameRow>> {
+    let series: Vec<Series> = lineup.runs.iter().map(|&(series, _)| series).collect();
     let mut rows = Vec::new();
     for &threads in &config.threads {
         if stop.load(Ordering::Relaxed) {
             break;
         }
+        // Per series: trace seconds and build seconds of the timed runs, and the rays.
         let measured = render::with_threads(threads, || {
-            let mut seconds = Backend::ALL.map(|_| Vec::new());
-            let mut builds = Backend::ALL.map(|_| Vec::new());
-            let mut rays = Backend::ALL.map(|_| RayCounts::default());
-            let mut accel = config.accel.resolve(scene.spheres.len());
+            let mut samples = vec![(Vec::new(), Vec::new(), RayCounts::default()); series.len()];
             'rounds: for round in 0..config.warmup + config.runs {
                 let timed = round >= config.warmup;
-                for (backend, ((samples, counts), build)) in Backend::ALL
-                    .into_iter()
-                    .zip(seconds.iter_mut().zip(&mut rays).zip(&mut builds))
-                {
+                for (series, (seconds, builds, rays)) in series.iter().zip(&mut samples) {
                     if stop.load(Ordering::Relaxed) {
                         break 'rounds;
                     }
-                    let (_, stats) = render::render(scene, backend, config.accel);
+                    let (_, stats) = render::render(scene, series.backend, series.accel);
                     let elapsed = stats.elapsed.as_secs_f64();
-                    accel = stats.accel.accel;
                     let label = format!(
                         "{what}{}, {threads} thread{}",
-                        backend.name(),
+                        series.name(),
                         plural(threads)
                     );
                     progress.step(&label, elapsed, timed);
                     if timed {
-                        samples.push(elapsed);
-                        build.push(stats.accel.build.as_secs_f64());
-                        *counts = stats.rays;
+                        seconds.push(elapsed);
+                        builds.push(stats.accel.build.as_secs_f64());
+                        *rays = stats.rays;
                     }
                 }
             }
-            (seconds, builds, rays, accel)
+            samples
         })?;
-        let (seconds, builds, rays, accel) = measured;
-        let mut pair: Vec<FrameRow> = Backend::ALL
-            .into_iter()
-            .zip(seconds.iter().zip(rays).zip(&builds))
-            .filter_map(|(backend, ((samples, counts), build))| {
+        let mut group: Vec<FrameRow> = series
+            .iter()
+            .zip(measured)
+            .filter_map(|(series, (seconds, builds, counts))| {
                 Some(FrameRow {
-                    backend: backend.name(),
-                    accel: accel.name(),
-                    build_seconds: Summary::of(build, 0)?.median_seconds,
+                    backend: series.backend.name(),
+                    accel: series.accel.name(),
+                    build_seconds: Summary::of(&builds, 0)?.median_seconds,
                     threads,
                     rays: counts.into(),
-                    seconds: Summary::of(samples, counts.total())?,
+                    seconds: Summary::of(&seconds, counts.total())?,
                     speedup: None,
                 })
             })
             .collect();
-        if let [scalar, packet] = pair.as_mut_slice() {
-            scalar.speedup = Some(1.0);
-            packet.speedup =
-                Some(scalar.seconds.median_seconds / packet.seconds.median_seconds.max(1e-12));
+        let medians: Vec<(&str, &str, f64)> = group
+            .iter()
+            .map(|row| (row.backend, row.accel, row.seconds.median_seconds))
+            .collect();
+        for row in &mut group {
+            let scalar = medians
+                .iter()
+                .find(|&&(backend, accel, _)| backend == "scalar" && accel == row.accel);
+            row.speedup =
+                scalar.map(|&(_, _, median)| median / row.seconds.median_seconds.max(1e-12));
         }
-        rows.extend(pair);
+        rows.extend(group);
     }
     Ok(rows)
 }
@@ -609,19 +728,23 @@ fn disagreements(report: &Report) -> Vec<String> {
         .flat_map(|sweep| sweep.points.iter().map(|point| point.frames.as_slice()))
         .chain([report.frames.as_slice()]);
     let mut warnings = Vec::new();
+    // Every series traces the same rays: the image does not depend on the backend, the
+    // structure or the thread count.
     for rows in frames {
-        for pair in rows.chunks(2) {
-            if let [scalar, packet] = pair {
-                if scalar.rays != packet.rays {
-                    warnings.push(format!(
-                        "at {} thread{} the backends traced different rays ({:?} against {:?})",
-                        scalar.threads,
-                        plural(scalar.threads),
-                        scalar.rays,
-                        packet.rays
-                    ));
-                }
-            }
+        let Some(first) = rows.first() else { continue };
+        for row in rows.iter().filter(|row| row.rays != first.rays) {
+            warnings.push(format!(
+                "{}, {} at {} thread{} traced different rays from {}, {} at {} ({:?} against {:?})",
+                row.backend,
+                row.accel,
+                row.threads,
+                plural(row.threads),
+                first.backend,
+                first.accel,
+                first.threads,
+                row.rays,
+                first.rays
+            ));
         }
     }
     let replayed = report.replay.iter().flat_map(|replay| &replay.kinds);
@@ -642,9 +765,11 @@ fn plural(n: usize) -> &'static str {
     }
 }
 
-/// `42 s`, `3.5 min`, `2.1 h`.
+/// `0.042 s`, `42 s`, `3.5 min`, `2.1 h`.
 fn duration(seconds: f64) -> String {
-    if seconds < 120.0 {
+    if seconds < 1.0 {
+        format!("{seconds:.3} s")
+    } else if seconds < 120.0 {
         format!("{seconds:.0} s")
     } else if seconds < 7200.0 {
         format!("{:.1} min", seconds / 60.0)
@@ -666,8 +791,25 @@ mod tests {
             max_seconds: 60.0,
             seed: 1,
             replay: true,
-            accel: Accel::Auto,
+            accels: vec![Accel::Auto],
+            layout: Layout::Random,
+            max_frame_seconds: 10.0,
         }
+    }
+
+    #[test]
+    fn accel_lists() {
+        assert_eq!(parse_accels("bvh, none"), Ok(vec![Accel::Bvh, Accel::None]));
+        assert_eq!(parse_accels("auto"), Ok(vec![Accel::Auto]));
+        let error = parse_accels("bvh,fast").unwrap_err();
+        assert_eq!(
+            error,
+            "--accel \"bvh,fast\": \"fast\" is not an acceleration structure (auto, bvh or none)"
+        );
+        assert!(parse_accels("bvh,").unwrap_err().contains("\"\" is not"));
+        assert!(parse_accels("none,bvh,none")
+            .unwrap_err()
+            .contains("none is given twice"));
     }
 
     #[test]
@@ -711,16 +853,21 @@ mod tests {
     #[test]
     fn a_tiny_benchmark_runs_both_backends_and_the_replay() {
         let plan = Plan::new("tiny", random_scene(2, 12, 16, 8, 2), config(), &[]).unwrap();
-        let estimate = plan.estimate().unwrap();
-        assert!(estimate > 0.0 && estimate < 1.0, "{estimate}");
+        let schedule = plan.estimate().unwrap();
+        assert!(
+            schedule.seconds > 0.0 && schedule.seconds < 1.0,
+            "{schedule:?}"
+        );
         let report = plan
-            .run(estimate, &AtomicBool::new(false), &mut Progress::quiet())
+            .run(&schedule, &AtomicBool::new(false), &mut Progress::quiet())
             .unwrap();
         assert_eq!(report.frames.len(), 2);
+        assert!(report.skipped.is_empty() && report.notes.is_empty());
         assert_eq!(report.frames[0].rays, report.frames[1].rays);
         assert_eq!(report.frames[1].seconds.runs, 2);
         let replay = report.replay.unwrap();
         assert_eq!(replay.rays, report.frames[0].rays);
+        assert_eq!(replay.accel, "none", "auto, 12 spheres");
         assert!(replay.kinds.iter().all(|kind| kind.hits_agree));
         assert!(!report.interrupted);
     }
@@ -728,8 +875,9 @@ mod tests {
     #[test]
     fn a_raised_stop_flag_leaves_an_empty_interrupted_report() {
         let plan = Plan::new("tiny", random_scene(2, 4, 8, 8, 1), config(), &[]).unwrap();
+        let schedule = plan.estimate().unwrap();
         let report = plan
-            .run(0.0, &AtomicBool::new(true), &mut Progress::quiet())
+            .run(&schedule, &AtomicBool::new(true), &mut Progress::quiet())
             .unwrap();
         assert!(report.interrupted && report.frames.is_empty() && report.replay.is_none());
     }
@@ -742,23 +890,103 @@ mod tests {
             ..config()
         };
         let plan = Plan::new("tiny", random_scene(2, 4, 64, 64, 1), config, &[]).unwrap();
-        let estimate = plan.estimate().unwrap();
-        let error = plan.check_budget(estimate).unwrap_err();
+        let schedule = plan.estimate().unwrap();
+        let error = plan.check_budget(&schedule).unwrap_err();
         assert!(error.contains("more than --max-seconds 1"), "{error}");
-        assert!(plan.check_budget(0.5).is_ok());
+        let shorter = Schedule {
+            seconds: 0.5,
+            ..schedule
+        };
+        assert!(plan.check_budget(&shorter).is_ok());
     }
 
     #[test]
     fn a_sweep_replaces_the_single_scene() {
         let sweeps = [sweep::parse("depth=0..1").unwrap()];
         let plan = Plan::new("tiny", random_scene(2, 6, 8, 4, 3), config(), &sweeps).unwrap();
+        let schedule = plan.estimate().unwrap();
         let report = plan
-            .run(0.0, &AtomicBool::new(false), &mut Progress::quiet())
+            .run(&schedule, &AtomicBool::new(false), &mut Progress::quiet())
             .unwrap();
         assert!(report.frames.is_empty() && report.replay.is_none());
         let points = &report.sweeps[0].points;
         assert_eq!(points.len(), 2);
         assert_eq!(points[1].scene.recursion_depth, 1);
         assert_eq!(points[0].frames[0].rays.reflection, 0);
+    }
+
+    /// The run follows the schedule: what the predictions leave out is not rendered, and the
+    /// report says so. (The predictions come from a model, not from the clock.)
+    #[test]
+    fn a_sweep_runs_what_its_schedule_keeps() {
+        let config = Config {
+            accels: vec![Accel::Bvh, Accel::None],
+            layout: Layout::Field,
+            max_frame_seconds: 1.0,
+            ..config()
+        };
+        let sweeps = [sweep::parse("spheres=2,20,200").unwrap()];
+        let plan = Plan::new("tiny", random_scene(0, 0, 8, 4, 1), config, &sweeps).unwrap();
+        // The plain loop: 0.1 s per sphere, so over the budget from 20 spheres; the BVH: 0.1 s.
+        let mut model = |scene: &Scene, series: Series, _pixels: u64, _renders: usize| {
+            let spheres = scene.spheres.len() as f64;
+            let trace = if series.accel == Accel::None {
+                0.1 * spheres
+            } else {
+                0.1
+            };
+            Ok(schedule::Frame { trace, build: 0.0 })
+        };
+        let schedule = plan.schedule(&mut model).unwrap();
+        // 3 points x (warm-up + 2 runs) x 1 thread: the BVH's two series at each point, the
+        // plain loop's at the first.
+        assert!(
+            (schedule.seconds - 3.0 * (3.0 * 0.2) - 3.0 * 0.4).abs() < 1e-9,
+            "{schedule:?}"
+        );
+        assert_eq!(plan.steps(&schedule), 3 * 3 * 2 + 3 * 2);
+        let report = plan
+            .run(&schedule, &AtomicBool::new(false), &mut Progress::quiet())
+            .unwrap();
+        let points = &report.sweeps[0].points;
+        let series = |point: &SweepPoint| -> Vec<String> {
+            point
+                .frames
+                .iter()
+                .map(|r| format!("{}, {}", r.backend, r.accel))
+                .collect()
+        };
+        assert_eq!(
+            series(&points[0]),
+            ["scalar, bvh", "packet, bvh", "scalar, none", "packet, none"]
+        );
+        assert_eq!(series(&points[1]), ["scalar, bvh", "packet, bvh"]);
+        assert_eq!(series(&points[2]), series(&points[1]));
+        let skipped: Vec<_> = points[2]
+            .skipped
+            .iter()
+            .map(|s| (s.backend, s.accel))
+            .collect();
+        assert_eq!(skipped, [("scalar", "none"), ("packet", "none")]);
+        assert_eq!(points[1].scene.name, "field scene, 20 spheres");
+        assert_eq!(
+            report.notes,
+            [
+                "spheres=20: scalar, none left out from here on: a single-thread frame is \
+                 predicted to take 2 s, over --max-frame-seconds 1",
+                "spheres=20: packet, none left out from here on: a single-thread frame is \
+                 predicted to take 2 s, over --max-frame-seconds 1",
+            ]
+        );
+        // The speedup compares packet with scalar through the same structure.
+        for row in &points[0].frames {
+            let scalar = points[0]
+                .frames
+                .iter()
+                .find(|r| r.backend == "scalar" && r.accel == row.accel)
+                .unwrap();
+            let expected = scalar.seconds.median_seconds / row.seconds.median_seconds;
+            assert_eq!(row.speedup, Some(expected));
+        }
     }
 }

@@ -1,5 +1,7 @@
-//! A sweep as an SVG line chart: Mrays/s of each backend on the left, the packet speedup on the
-//! right, against the swept value (a log axis for sphere counts and pixel counts).
+//! A sweep as an SVG line chart: Mrays/s of each series (backend and structure) on the left, the
+//! packet speedup over scalar through each structure on the right, against the swept value (a
+//! log axis for sphere counts and pixel counts). A series left out over the frame budget ends
+//! where it was last measured.
 //!
 //! Hand-written SVG: a few dozen elements, readable in any browser or on GitHub, no plotting
 //! dependency, and the same bytes for the same figures.
@@ -16,16 +18,18 @@ const PANEL_HEIGHT: f64 = 290.0;
 const TOP: f64 = 80.0;
 const LEFTS: [f64; 2] = [75.0, 565.0];
 
-/// Line colours: scalar, packet, speedup (colour-blind safe, from the Okabe-Ito palette).
-const SCALAR: &str = "#0072B2";
-const PACKET: &str = "#D55E00";
-const SPEEDUP: &str = "#009E73";
+/// Line colours by structure (in the order the sweep meets them): scalar, packet, speedup
+/// (colour-blind safe, from the Okabe-Ito palette; a structure resolves to `bvh` or `none`).
+const COLORS: [[&str; 3]; 2] = [
+    ["#0072B2", "#D55E00", "#009E73"],
+    ["#56B4E9", "#E69F00", "#CC79A7"],
+];
 
 /// One line of a panel.
 struct Series {
     name: String,
     color: &'static str,
-    /// Dashes tell thread counts apart; colour tells backends apart.
+    /// Dashes tell thread counts apart; colour tells backends and structures apart.
     dash: &'static str,
     points: Vec<(f64, f64)>,
 }
@@ -38,41 +42,53 @@ pub fn sweep_svg(report: &Report, sweep: &SweepReport) -> String {
         .unwrap_or(Parameter::Depth);
     let log_x = parameter.log_scale() && sweep.points.iter().all(|p| p.x > 0.0);
     let dashes = ["", "8 4", "2 3", "12 3 2 3"];
+    let mut accels: Vec<&str> = Vec::new();
+    for row in sweep.points.iter().flat_map(|point| &point.frames) {
+        if !accels.contains(&row.accel) {
+            accels.push(row.accel);
+        }
+    }
     let mut rates = Vec::new();
     let mut speedups = Vec::new();
-    for (index, &threads) in report.config.threads.iter().enumerate() {
-        let dash = dashes[index % dashes.len()];
-        let threads_name = format!("{threads} thread{}", if threads == 1 { "" } else { "s" });
-        let series = |backend: &str| -> Vec<(f64, f64, Option<f64>)> {
-            sweep
-                .points
-                .iter()
-                .flat_map(|point| {
-                    point
-                        .frames
-                        .iter()
-                        .filter(|row| row.backend == backend && row.threads == threads)
-                        .map(|row| (point.x, row.seconds.mrays_per_s, row.speedup))
-                })
-                .collect()
-        };
-        for (backend, color) in [("scalar", SCALAR), ("packet", PACKET)] {
-            rates.push(Series {
-                name: format!("{backend}, {threads_name}"),
-                color,
+    for (&accel, [scalar, packet, speedup]) in accels.iter().zip(COLORS) {
+        for (index, &threads) in report.config.threads.iter().enumerate() {
+            let dash = dashes[index % dashes.len()];
+            let threads_name = format!("{threads} thread{}", if threads == 1 { "" } else { "s" });
+            let series = |backend: &str| -> Vec<(f64, f64, Option<f64>)> {
+                sweep
+                    .points
+                    .iter()
+                    .flat_map(|point| {
+                        point
+                            .frames
+                            .iter()
+                            .filter(|row| {
+                                row.backend == backend
+                                    && row.accel == accel
+                                    && row.threads == threads
+                            })
+                            .map(|row| (point.x, row.seconds.mrays_per_s, row.speedup))
+                    })
+                    .collect()
+            };
+            for (backend, color) in [("scalar", scalar), ("packet", packet)] {
+                rates.push(Series {
+                    name: format!("{backend}, {accel}, {threads_name}"),
+                    color,
+                    dash,
+                    points: series(backend).iter().map(|&(x, y, _)| (x, y)).collect(),
+                });
+            }
+            speedups.push(Series {
+                name: format!("packet / scalar, {accel}, {threads_name}"),
+                color: speedup,
                 dash,
-                points: series(backend).iter().map(|&(x, y, _)| (x, y)).collect(),
+                points: series("packet")
+                    .iter()
+                    .filter_map(|&(x, _, speedup)| Some((x, speedup?)))
+                    .collect(),
             });
         }
-        speedups.push(Series {
-            name: format!("packet / scalar, {threads_name}"),
-            color: SPEEDUP,
-            dash,
-            points: series("packet")
-                .iter()
-                .filter_map(|&(x, _, speedup)| Some((x, speedup?)))
-                .collect(),
-        });
     }
     let ticks: Vec<(f64, String)> = sweep
         .points
@@ -97,12 +113,17 @@ pub fn sweep_svg(report: &Report, sweep: &SweepReport) -> String {
     );
     let _ = writeln!(
         svg,
-        r##"<text x="{}" y="46" text-anchor="middle" fill="#555">{}, {} cores, {}, {} build; {}x{}, depth {}; median of {} runs</text>"##,
+        r##"<text x="{}" y="46" text-anchor="middle" fill="#555">{}, {} cores, {}, {} build; {}{}x{}, depth {}; median of {} runs</text>"##,
         WIDTH / 2.0,
         escape(&machine.cpu_model),
         machine.cores,
         escape(machine.instruction_set),
         machine.profile,
+        if parameter == Parameter::Spheres {
+            format!("{} layout, ", report.config.layout.name())
+        } else {
+            String::new()
+        },
         scene.width,
         scene.height,
         scene.recursion_depth,

@@ -17,10 +17,11 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::progress::Progress;
-use super::{Rays, Summary};
+use super::{Config, Rays, Summary};
 use crate::accel::Bvh;
 use crate::packet::lanes::{Mask8, LANES};
 use crate::packet::{Geometry8, Observer8, PacketBackend, Ray8};
+use crate::render::Accel;
 use crate::scalar::{Geometry, Ray, RayKind};
 use crate::scene::Scene;
 
@@ -167,22 +168,26 @@ pub struct KindTiming {
 /// The trace-only figures of one frame, on one thread.
 #[derive(Debug, Clone, Serialize)]
 pub struct Replay {
+    /// "bvh" or "none": the structure the rays were replayed through.
+    pub accel: &'static str,
     pub rays: Rays,
     pub kinds: Vec<KindTiming>,
 }
 
-/// Replays `recording` through both backends' geometry over `bvh` on the calling thread:
-/// `warmup` untimed then `runs` timed passes per kind, alternating scalar and packet. Kinds
-/// without rays are left out; returns what finished if `stop` is raised.
+/// Replays `recording` through both backends' geometry over `bvh`, built as `accel`, on the
+/// calling thread: `config.warmup` untimed then `config.runs` timed passes per kind,
+/// alternating scalar and packet. Kinds without rays are left out; returns what finished if
+/// `stop` is raised.
 pub fn replay(
     scene: &Scene,
     bvh: &Bvh,
+    accel: Accel,
     recording: &Recording,
-    warmup: usize,
-    runs: usize,
+    config: &Config,
     stop: &AtomicBool,
     progress: &mut Progress,
 ) -> Replay {
+    let (warmup, runs) = (config.warmup, config.runs);
     let geometry = Geometry::new(&scene.spheres, bvh);
     let geometry8 = Geometry8::new(scene, bvh);
     let mut kinds = Vec::new();
@@ -235,6 +240,7 @@ pub fn replay(
         }
     }
     Replay {
+        accel: accel.name(),
         rays: recording.counts(),
         kinds,
     }

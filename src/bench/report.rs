@@ -3,19 +3,26 @@
 
 use std::fmt::Write;
 
+use super::schedule::Skipped;
 use super::{FrameRow, Report, SceneInfo, SweepReport};
 
 /// The whole report: header, full frames, trace-only replay, one table per sweep.
 pub fn render(report: &Report) -> String {
     let mut out = header(report);
-    if !report.frames.is_empty() {
-        out.push_str("\nFull frames (Mrays/s and speedup from the median):\n\n");
-        out.push_str(&frame_table(&report.frames, None));
+    if !report.frames.is_empty() || !report.skipped.is_empty() {
+        out.push_str(
+            "\nFull frames (Mrays/s and speedup from the median tracing time, build apart):\n\n",
+        );
+        let mut table = frame_table(None);
+        frame_rows(&mut table, &report.frames, &report.skipped, None);
+        out.push_str(&table.render());
     }
     if let Some(replay) = &report.replay {
-        out.push_str(
+        let _ = write!(
+            out,
             "\nTrace only, 1 thread: the rays of one frame replayed through the intersection \
-             kernels, without shading:\n\n",
+             kernels ({}), without shading:\n\n",
+            replay.accel
         );
         let mut table = Table::new(&[
             "rays",
@@ -43,7 +50,11 @@ pub fn render(report: &Report) -> String {
             ]);
         }
         // The same figures for whole shaded frames, so the two read side by side.
-        let one_thread: Vec<&FrameRow> = report.frames.iter().filter(|r| r.threads == 1).collect();
+        let one_thread: Vec<&FrameRow> = report
+            .frames
+            .iter()
+            .filter(|r| r.threads == 1 && r.accel == replay.accel)
+            .collect();
         if let [scalar, packet] = one_thread.as_slice() {
             table.row(vec![
                 "full frame".into(),
@@ -65,6 +76,12 @@ pub fn render(report: &Report) -> String {
     }
     for sweep in &report.sweeps {
         out.push_str(&sweep_table(sweep));
+    }
+    if !report.notes.is_empty() {
+        out.push('\n');
+        for note in &report.notes {
+            let _ = writeln!(out, "Note: {note}.");
+        }
     }
     if report.interrupted {
         out.push_str("\nInterrupted: the tables hold the runs that finished.\n");
@@ -90,8 +107,8 @@ fn header(report: &Report) -> String {
     let _ = writeln!(out, "{subject}: {}", describe(&report.scene));
     let _ = writeln!(
         out,
-        "runs: {} timed after {} warm-up per backend and thread count, alternating scalar and \
-         packet; threads {}",
+        "runs: {} timed after {} warm-up per series (backend and structure) and thread count, \
+         alternating the series; threads {}; accel {}; frame budget {} s",
         config.runs,
         config.warmup,
         config
@@ -99,7 +116,14 @@ fn header(report: &Report) -> String {
             .iter()
             .map(usize::to_string)
             .collect::<Vec<_>>()
-            .join(",")
+            .join(","),
+        config
+            .accels
+            .iter()
+            .map(|accel| accel.name())
+            .collect::<Vec<_>>()
+            .join(","),
+        config.max_frame_seconds
     );
     for warning in &report.warnings {
         let _ = writeln!(out, "warning: {warning}");
@@ -120,32 +144,41 @@ fn describe(scene: &SceneInfo) -> String {
     )
 }
 
-/// Full-frame rows; `value` puts the swept value in a first column.
-fn frame_table(rows: &[FrameRow], value: Option<(&str, &str)>) -> String {
+/// A table of full-frame rows; `value` names the swept value's first column.
+fn frame_table(value: Option<&str>) -> Table {
     let mut headers = vec![
         "backend",
+        "accel",
         "threads",
         "primary",
         "shadow",
         "reflection",
+        "build s",
         "min s",
         "median s",
         "Mrays/s",
         "speedup",
         "spread (min-max)",
     ];
-    if let Some((name, _)) = value {
+    if let Some(name) = value {
         headers.insert(0, name);
     }
-    let mut table = Table::new(&headers);
+    Table::new(&headers)
+}
+
+/// Adds `rows`, then a row for each series `skipped`, to a [`frame_table`]; `value` is the swept
+/// value of the first column.
+fn frame_rows(table: &mut Table, rows: &[FrameRow], skipped: &[Skipped], value: Option<&str>) {
     for row in rows {
         let seconds = &row.seconds;
-        let mut cells = vec![
+        let cells = vec![
             row.backend.to_string(),
+            row.accel.to_string(),
             row.threads.to_string(),
             row.rays.primary.to_string(),
             row.rays.shadow.to_string(),
             row.rays.reflection.to_string(),
+            format!("{:.4}", row.build_seconds),
             format!("{:.4}", seconds.min_seconds),
             format!("{:.4}", seconds.median_seconds),
             format!("{:.2}", seconds.mrays_per_s),
@@ -156,30 +189,33 @@ fn frame_table(rows: &[FrameRow], value: Option<(&str, &str)>) -> String {
                 seconds.min_seconds, seconds.max_seconds, seconds.spread_percent
             ),
         ];
-        if let Some((_, label)) = value {
-            cells.insert(0, label.to_string());
+        table.row(value.into_iter().map(str::to_string).chain(cells).collect());
+    }
+    for series in skipped {
+        // The figures empty, the reason in the last column.
+        let mut cells = vec![String::new(); table.headers.len()];
+        let first = usize::from(value.is_some());
+        cells[first] = series.backend.to_string();
+        cells[first + 1] = series.accel.to_string();
+        cells[table.headers.len() - 1] = "skipped: over the frame budget".into();
+        if let Some(value) = value {
+            cells[0] = value.to_string();
         }
         table.row(cells);
     }
-    table.render()
 }
 
 fn sweep_table(sweep: &SweepReport) -> String {
-    let mut out = format!("\nSweep over {}:\n\n", sweep.parameter);
-    let rows: Vec<String> = sweep
-        .points
-        .iter()
-        .map(|point| frame_table(&point.frames, Some((sweep.parameter, &point.label))))
-        .collect();
-    // One table: the header of the first, the body lines of all.
-    for (index, table) in rows.iter().enumerate() {
-        let skip = if index == 0 { 0 } else { 2 };
-        for line in table.lines().skip(skip) {
-            out.push_str(line);
-            out.push('\n');
-        }
+    let mut table = frame_table(Some(sweep.parameter));
+    for point in &sweep.points {
+        frame_rows(
+            &mut table,
+            &point.frames,
+            &point.skipped,
+            Some(&point.label),
+        );
     }
-    out
+    format!("\nSweep over {}:\n\n{}", sweep.parameter, table.render())
 }
 
 fn percent(part: u64, whole: u64) -> String {

@@ -1,18 +1,49 @@
 //! `--sweep` specs: which scene parameter to vary, and over which values.
 //!
 //! ```text
-//! spheres=4,16,64,256     seeded random scenes with that many spheres (the floor included)
+//! spheres=4,16,64,256     seeded random scenes with that many spheres (the floor included),
+//!                         in the book's view or spread over a field (`Layout`)
 //! size=640x360,1920x1080  image sizes; a bare width (size=640,1280) keeps the scene's aspect
 //! depth=0..5              reflection depths; `a..b` is inclusive, lists work too
 //! ```
 
-use crate::scene::{self, random::random_scene, RenderOverrides, Scene};
+use crate::scene::random::{field_scene, random_scene};
+use crate::scene::{self, RenderOverrides, Scene};
 
 /// The most values one sweep may have: each is a full comparison of both backends.
 pub const MAX_POINTS: usize = 64;
-/// The most spheres a sweep scene may have. The scalar backend tests every sphere for every ray,
-/// so past this a single frame takes minutes.
-pub const MAX_SPHERES: usize = 100_000;
+/// The most spheres a sweep scene may have: 10^7 take about 400 MB, and their BVH a few seconds
+/// to build. (The plain loop is long over its frame budget well before: `--max-frame-seconds`.)
+pub const MAX_SPHERES: usize = 10_000_000;
+
+/// How the spheres of a sphere sweep's scenes are laid out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// [`random_scene`]: the book's view, spheres shrinking as their number grows.
+    Random,
+    /// [`field_scene`]: spheres of a fixed size over a floor growing with their number, seen
+    /// from above; the layout for big scenes.
+    Field,
+}
+
+impl Layout {
+    pub const ALL: [Layout; 2] = [Layout::Random, Layout::Field];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Layout::Random => "random",
+            Layout::Field => "field",
+        }
+    }
+
+    /// The generator of this layout: `(seed, spheres, width, height, depth)` to a scene.
+    pub fn generator(self) -> fn(u64, usize, u32, u32, u32) -> Scene {
+        match self {
+            Layout::Random => random_scene,
+            Layout::Field => field_scene,
+        }
+    }
+}
 
 /// The scene parameter a sweep varies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -61,12 +92,12 @@ pub enum Value {
 }
 
 impl Value {
-    /// The scene this value stands for: a random scene for a sphere count (at the base scene's
-    /// size and depth), otherwise the base scene with one setting replaced.
-    pub fn scene(&self, base: &Scene, seed: u64) -> Scene {
+    /// The scene this value stands for: a seeded scene of `layout` for a sphere count (at the
+    /// base scene's size and depth), otherwise the base scene with one setting replaced.
+    pub fn scene(&self, base: &Scene, seed: u64, layout: Layout) -> Scene {
         let render = &base.render;
         match *self {
-            Value::Spheres(count) => random_scene(
+            Value::Spheres(count) => layout.generator()(
                 seed,
                 count,
                 render.width,
@@ -122,12 +153,13 @@ pub struct Point {
 }
 
 impl Sweep {
-    /// The sweep's scenes, made from `base` (and `seed` for random ones), in increasing order
-    /// of the swept quantity. Fails when a bare width gives an invalid size at `base`'s aspect.
-    pub fn points(&self, base: &Scene, seed: u64) -> Result<Vec<Point>, String> {
+    /// The sweep's scenes, made from `base` (and `seed` and `layout` for sphere counts), in
+    /// increasing order of the swept quantity. Fails when a bare width gives an invalid size at
+    /// `base`'s aspect.
+    pub fn points(&self, base: &Scene, seed: u64, layout: Layout) -> Result<Vec<Point>, String> {
         let mut points = Vec::with_capacity(self.values.len());
         for value in &self.values {
-            let scene = value.scene(base, seed);
+            let scene = value.scene(base, seed, layout);
             let (width, height) = (scene.render.width, scene.render.height);
             if let Value::Size { .. } = value {
                 scene::check_size(width, height)
@@ -292,7 +324,10 @@ mod tests {
         let depths = parse("depth=0..5").unwrap().values;
         assert_eq!(depths, (0..=5).map(Value::Depth).collect::<Vec<_>>());
         let base = random_scene(0, 0, 8, 8, 0);
-        let points = parse("depth=4, 1..2").unwrap().points(&base, 0).unwrap();
+        let points = parse("depth=4, 1..2")
+            .unwrap()
+            .points(&base, 0, Layout::Random)
+            .unwrap();
         let labels: Vec<_> = points.iter().map(|p| p.label.as_str()).collect();
         assert_eq!(labels, ["1", "2", "4"], "sorted, spaces allowed");
         assert_eq!(points[2].scene.render.recursion_depth, 4);
@@ -302,13 +337,13 @@ mod tests {
     fn sizes_with_and_without_height() {
         let sweep = parse("size=1920x1080,640").unwrap();
         let base = random_scene(0, 0, 1920, 1080, 0);
-        let points = sweep.points(&base, 0).unwrap();
+        let points = sweep.points(&base, 0, Layout::Random).unwrap();
         assert_eq!(points[0].label, "640x360", "a bare width keeps the aspect");
         assert_eq!(points[0].scene.render.height, 360);
         assert_eq!(points[1].x, 1920.0 * 1080.0);
         let same = parse("size=640,640x360").unwrap();
         assert!(same
-            .points(&base, 0)
+            .points(&base, 0, Layout::Random)
             .unwrap_err()
             .contains("640x360 is given twice"));
     }
@@ -316,8 +351,12 @@ mod tests {
     #[test]
     fn sphere_points_are_random_scenes_at_the_base_size() {
         let base = random_scene(0, 0, 32, 16, 2);
-        let points = parse("spheres=1,8").unwrap().points(&base, 5).unwrap();
+        let sweep = parse("spheres=1,8").unwrap();
+        let points = sweep.points(&base, 5, Layout::Random).unwrap();
         assert_eq!(points[1].scene, random_scene(5, 8, 32, 16, 2));
+        let fields = sweep.points(&base, 5, Layout::Field).unwrap();
+        assert_eq!(fields[1].scene, field_scene(5, 8, 32, 16, 2));
+        assert_ne!(fields[1].scene, points[1].scene);
     }
 
     #[test]
@@ -328,7 +367,8 @@ mod tests {
         assert!(error("depth=5..2").contains("range 5..2 is empty"));
         assert!(error("depth=1,,2").contains("empty value"));
         assert!(error("spheres=4,x").contains("\"x\" is not a sphere count"));
-        assert!(error("spheres=0").contains("from 1 to"));
+        assert!(error("spheres=0").contains("from 1 to 10000000"));
+        assert!(parse("spheres=10000000").is_ok());
         assert!(error("depth=65").contains("from 0 to 64"));
         assert!(error("spheres=1..100").contains("more than 64 values"));
         assert!(error("spheres=4,4").contains("4 is given twice"));
@@ -343,7 +383,12 @@ mod tests {
     fn bare_widths_are_checked_against_the_base_aspect() {
         let tall = random_scene(0, 0, 1, 32_768, 0);
         let sweep = parse("size=16").unwrap();
-        assert!(sweep.points(&tall, 0).unwrap_err().contains("height"));
-        assert!(sweep.points(&random_scene(0, 0, 4, 3, 0), 0).is_ok());
+        assert!(sweep
+            .points(&tall, 0, Layout::Random)
+            .unwrap_err()
+            .contains("height"));
+        assert!(sweep
+            .points(&random_scene(0, 0, 4, 3, 0), 0, Layout::Random)
+            .is_ok());
     }
 }

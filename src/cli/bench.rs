@@ -5,7 +5,6 @@ use std::path::{Path, PathBuf};
 
 use raypack::bench::{self, progress::Progress, sweep};
 
-use super::render::AccelArg;
 use super::{built_in, check_output_folder, load_file, stop_on_signals, OverrideArgs};
 use crate::{usage, Failure};
 
@@ -27,6 +26,11 @@ pub struct BenchArgs {
     /// Refuse to start when the benchmark is estimated to take longer than this.
     #[arg(long, default_value_t = 300.0, value_name = "SECONDS", value_parser = positive_seconds)]
     max_seconds: f64,
+    /// Leave out a backend and structure from the scene (of a sweep) where its single-thread
+    /// frame, build included, is predicted to take longer than this, and from the rest of the
+    /// sweep.
+    #[arg(long, default_value_t = 10.0, value_name = "SECONDS", value_parser = positive_seconds)]
+    max_frame_seconds: f64,
     /// Sweep a parameter instead of timing one scene: spheres=4,16,64 (seeded random scenes),
     /// size=640x360,1920x1080 (or bare widths, keeping the aspect), depth=0..5. Repeatable.
     #[arg(long, value_name = "SPEC")]
@@ -34,10 +38,14 @@ pub struct BenchArgs {
     /// Seed of the random scenes of a sphere sweep.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Acceleration structure of every render: bvh, none (the plain loop) or auto (the BVH
-    /// from 16 spheres up).
-    #[arg(long, value_enum, default_value_t = AccelArg::Auto)]
-    accel: AccelArg,
+    /// Layout of a sphere sweep's scenes: random (the book's view) or field (a floor of
+    /// spheres growing with their number, seen from above).
+    #[arg(long, value_enum)]
+    layout: Option<LayoutArg>,
+    /// Acceleration structures to measure, comma-separated, each with both backends: bvh,
+    /// none (the plain loop) or auto (the BVH from 16 spheres up); e.g. bvh,none.
+    #[arg(long, value_name = "LIST", default_value = "auto")]
+    accel: String,
     /// Skip the trace-only replay (it keeps one frame's rays in memory).
     #[arg(long)]
     no_replay: bool,
@@ -47,6 +55,23 @@ pub struct BenchArgs {
     /// Write each sweep's plot as SVG to FILE (several sweeps: FILE-spheres.svg, ...).
     #[arg(long, value_name = "FILE")]
     plot: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum LayoutArg {
+    /// Spheres in the book's view, smaller as they are more.
+    Random,
+    /// Spheres of a fixed size over a floor growing with their number, seen from above.
+    Field,
+}
+
+impl From<LayoutArg> for sweep::Layout {
+    fn from(arg: LayoutArg) -> sweep::Layout {
+        match arg {
+            LayoutArg::Random => sweep::Layout::Random,
+            LayoutArg::Field => sweep::Layout::Field,
+        }
+    }
 }
 
 fn positive_seconds(text: &str) -> Result<f64, String> {
@@ -75,6 +100,17 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         .map(|spec| sweep::parse(spec))
         .collect::<Result<Vec<_>, _>>()
         .map_err(usage)?;
+    let accels = bench::parse_accels(&args.accel).map_err(usage)?;
+    let spheres_swept = sweeps
+        .iter()
+        .any(|sweep| sweep.parameter == sweep::Parameter::Spheres);
+    if let (Some(layout), false) = (args.layout, spheres_swept) {
+        return Err(usage(format!(
+            "--layout {} lays out the scenes of a sphere sweep; add --sweep spheres=... (e.g. \
+             --sweep spheres=1000,10000)",
+            sweep::Layout::from(layout).name()
+        )));
+    }
     let plots = plot_paths(args.plot.as_deref(), &sweeps)?;
     for path in args.json.iter().chain(&plots) {
         check_output_folder(path.parent().unwrap_or(Path::new("")))?;
@@ -86,19 +122,23 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
         max_seconds: args.max_seconds,
         seed: args.seed,
         replay: !args.no_replay,
-        accel: args.accel.into(),
+        accels,
+        layout: args
+            .layout
+            .map_or(sweep::Layout::Random, sweep::Layout::from),
+        max_frame_seconds: args.max_frame_seconds,
     };
     let plan = bench::Plan::new(&input.name, scene, config, &sweeps).map_err(usage)?;
-    let estimate = plan.estimate()?;
-    plan.check_budget(estimate).map_err(usage)?;
+    let schedule = plan.estimate()?;
+    plan.check_budget(&schedule).map_err(usage)?;
 
     let stop = stop_on_signals()?;
     eprintln!(
         "raypack bench: about {:.0} s estimated; Ctrl-C finishes the current run and prints what finished",
-        estimate.ceil()
+        schedule.seconds.ceil()
     );
-    let mut progress = Progress::new(plan.steps(), std::io::stderr().is_terminal());
-    let report = plan.run(estimate, stop.flag(), &mut progress)?;
+    let mut progress = Progress::new(plan.steps(&schedule), std::io::stderr().is_terminal());
+    let report = plan.run(&schedule, stop.flag(), &mut progress)?;
 
     print!("{}", bench::report::render(&report));
     if let Some(path) = &args.json {
