@@ -110,34 +110,36 @@ pub struct Animation {
     frames: u32,
     camera_position: Track<Vec3>,
     aim: Aim,
-    /// Per sphere of `scene`, by index.
-    spheres: Vec<SphereTracks>,
+    /// The tracks of the spheres that move, with their indices in `scene`, ascending. The
+    /// others (most of a big scene, every sphere from a sphere file) cost nothing here.
+    spheres: Vec<(usize, SphereTracks)>,
 }
 
 impl Animation {
     /// A scene that does not move: one frame.
     pub fn still(scene: Scene) -> Animation {
-        let spheres = vec![SphereTracks::default(); scene.spheres.len()];
         Animation {
             scene,
             frames: 1,
             camera_position: Track::default(),
             aim: Aim::Fixed,
-            spheres,
+            spheres: Vec::new(),
         }
     }
 
-    /// `scene` over `frames` frames. `spheres` holds the tracks of the first spheres of the
-    /// scene (the rest stay still). The loader has checked that the camera is well defined on
-    /// every frame (see [`look_at`]).
+    /// `scene` over `frames` frames. `spheres` holds the tracks of the spheres that move, each
+    /// with its index in the scene (the rest stay still; indices past the scene's spheres are
+    /// dropped). The loader has checked that the camera is well defined on every frame (see
+    /// [`look_at`]).
     pub fn new(
         scene: Scene,
         frames: u32,
         camera_position: Track<Vec3>,
         aim: Aim,
-        mut spheres: Vec<SphereTracks>,
+        mut spheres: Vec<(usize, SphereTracks)>,
     ) -> Animation {
-        spheres.resize_with(scene.spheres.len(), SphereTracks::default);
+        spheres.retain(|&(index, _)| index < scene.spheres.len());
+        spheres.sort_by_key(|&(index, _)| index);
         Animation {
             scene,
             frames,
@@ -183,12 +185,28 @@ impl Animation {
 
     /// The plain scene of `frame` (frames past the last hold the last).
     pub fn scene_at(&self, frame: u32) -> Scene {
-        let mut scene = self.scene.clone();
+        self.moved(self.scene.clone(), frame)
+    }
+
+    /// The plain scene of `frame`, without a copy of the spheres (for a still scene, or the one
+    /// frame a caller needs).
+    pub fn into_scene_at(mut self, frame: u32) -> Scene {
+        let spheres = std::mem::take(&mut self.scene.spheres);
+        let scene = Scene {
+            spheres,
+            ..self.scene.clone()
+        };
+        self.moved(scene, frame)
+    }
+
+    /// `scene` (this animation's scene) as it stands at `frame`.
+    fn moved(&self, mut scene: Scene, frame: u32) -> Scene {
         // Checked for every frame by the loader; a hand-built degenerate aim keeps the scene's.
         if let Ok(camera) = self.camera_at(frame) {
             scene.camera = camera;
         }
-        for (sphere, tracks) in scene.spheres.iter_mut().zip(&self.spheres) {
+        for (index, tracks) in &self.spheres {
+            let sphere = &mut scene.spheres[*index];
             sphere.center = tracks.center.at(frame).unwrap_or(sphere.center);
             sphere.radius = tracks.radius.at(frame).unwrap_or(sphere.radius);
             sphere.color = tracks.color.at(frame).unwrap_or(sphere.color);
@@ -283,7 +301,7 @@ mod tests {
             ..SphereTracks::default()
         };
         let position = track(&[(0, Vec3::ZERO), (4, Vec3::new(0.0, 4.0, 0.0))]);
-        let animation = Animation::new(scene.clone(), 5, position, Aim::Fixed, vec![red]);
+        let animation = Animation::new(scene.clone(), 5, position, Aim::Fixed, vec![(0, red)]);
         let frame = animation.scene_at(1);
         assert_eq!(frame.spheres[0].center, Vec3::new(1.0, 0.0, 2.0));
         assert_eq!(frame.spheres[0].color, Vec3::new(0.0, 0.0, 255.0));

@@ -11,6 +11,8 @@
 //! to another light type (`direction` on a point light) is refused like an unknown key, since it
 //! would otherwise be ignored without a word.
 
+use std::collections::hash_map::{Entry, HashMap};
+use std::hash::Hash;
 use std::marker::PhantomData;
 use std::ops::Range;
 use std::path::Path;
@@ -23,24 +25,49 @@ use serde_path_to_error::Segment;
 use toml::Spanned;
 
 use super::animation::{look_at, Aim, Animation, SphereTracks, Track, MAX_FRAMES};
+use super::ply;
 use super::{
     check_depth, check_size, Camera, Light, RenderSettings, Scene, Sphere, MAX_RECURSION_DEPTH,
     MAX_SIDE, MAX_SPHERES,
 };
 use crate::error::{Error, SceneError};
 
+mod fast;
+
 /// A light's intensity when the file gives none.
 const DEFAULT_INTENSITY: f32 = 1.0;
+
+/// A scene file as loaded: its animation (a still scene is one frame), and where its spheres
+/// came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Loaded {
+    pub animation: Animation,
+    /// The scene file's own `[[spheres]]` first, then each of its `[[sphere_files]]`, in order.
+    pub sources: Vec<SphereSource>,
+}
+
+/// How many of a scene's spheres one file holds.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SphereSource {
+    /// The file as messages name it (a sphere file's path joined to the scene file's folder).
+    pub file: String,
+    pub spheres: usize,
+}
 
 /// Reads and validates a scene file; an animated one gives its frame 0. Every problem becomes a
 /// [`SceneError`] naming the file (and line, column and key where they apply).
 pub fn load_scene(path: &Path) -> Result<Scene, Error> {
-    load_animation(path).map(|animation| animation.scene_at(0))
+    load_animation(path).map(|animation| animation.into_scene_at(0))
 }
 
 /// Reads and validates a scene file with its `[animation]`, if any (a still scene is an
 /// animation of one frame).
 pub fn load_animation(path: &Path) -> Result<Animation, Error> {
+    load(path).map(|loaded| loaded.animation)
+}
+
+/// Reads and validates a scene file and the sphere files it names.
+pub fn load(path: &Path) -> Result<Loaded, Error> {
     let file = path.display().to_string();
     let refuse = |location, message| {
         Error::Scene(SceneError {
@@ -65,7 +92,7 @@ pub fn load_animation(path: &Path) -> Result<Animation, Error> {
             format!("is not valid UTF-8 (byte {offset})"),
         )
     })?;
-    Ok(parse_animation(&source, &file)?)
+    Ok(parse(&source, &file)?)
 }
 
 /// Parses and validates scene text; `file` is the name used in error messages. An animated
@@ -73,20 +100,32 @@ pub fn load_animation(path: &Path) -> Result<Animation, Error> {
 ///
 /// Defaults are those of SCENES.md; a light without `intensity` has intensity 1.
 pub fn parse_scene(source: &str, file: &str) -> Result<Scene, SceneError> {
-    parse_animation(source, file).map(|animation| animation.scene_at(0))
+    parse_animation(source, file).map(|animation| animation.into_scene_at(0))
 }
 
 /// Parses and validates scene text with its `[animation]`, if any.
 pub fn parse_animation(source: &str, file: &str) -> Result<Animation, SceneError> {
-    let checker = Checker { source, file };
-    let document = toml::Deserializer::parse(source).map_err(|error| checker.syntax(&error))?;
-    let scene: SceneTable =
-        serde_path_to_error::deserialize(document).map_err(|error| checker.structure(error))?;
-    checker.scene(scene)
+    parse(source, file).map(|loaded| loaded.animation)
+}
+
+/// Parses and validates scene text; `file` names it in messages, and its folder is where the
+/// paths of `[[sphere_files]]` start.
+///
+/// Two passes: the fast one ([`fast`]) reads the common shape of scene files with no span
+/// kept, checking each sphere as soon as it is read; anything it does not know for sure is
+/// handed to the located pass, serde over the toml crate's spanned document, which says where
+/// each mistake is. Both apply the same [`Checker`], so a file means the same either way.
+pub fn parse(source: &str, file: &str) -> Result<Loaded, SceneError> {
+    let checker = Checker {
+        source,
+        file,
+        base: Path::new(file).parent().unwrap_or(Path::new("")),
+    };
+    fast::parse(&checker).unwrap_or_else(|| checker.located())
 }
 
 /// The description of an I/O error without the OS error code, which means nothing to a user.
-fn io_reason(error: &std::io::Error) -> String {
+pub(super) fn io_reason(error: &std::io::Error) -> String {
     let reason = error.to_string();
     match reason.find(" (os error ") {
         Some(end) => reason[..end].to_owned(),
@@ -246,6 +285,83 @@ impl<'de, T: Deserialize<'de>> Visitor<'de> for TableArrayVisitor<T> {
 
 type Field = Option<Spanned<Value>>;
 
+/// The tables of the format, each with its keys: serde reads them in the located pass, and
+/// [`Self::field`] finds a key's slot for the fast pass ([`fast`]).
+macro_rules! key_tables {
+    ($($(#[doc = $doc:literal])* $name:ident { $($field:ident: $key:literal),* $(,)? })*) => {$(
+        $(#[doc = $doc])*
+        #[derive(Deserialize, Default)]
+        #[serde(deny_unknown_fields)]
+        struct $name {
+            $(#[serde(rename = $key)] $field: Field,)*
+        }
+
+        impl $name {
+            /// The slot of `key`, or `None` for a key this table does not take.
+            fn field(&mut self, key: &str) -> Option<&mut Field> {
+                match key {
+                    $($key => Some(&mut self.$field),)*
+                    _ => None,
+                }
+            }
+        }
+    )*};
+}
+
+key_tables! {
+    RenderTable {
+        width: "width",
+        height: "height",
+        background: "background",
+        recursion_depth: "recursion_depth",
+        shadows: "shadows",
+        epsilon: "epsilon",
+    }
+    CameraTable {
+        position: "position",
+        rotation: "rotation",
+        viewport: "viewport",
+        projection_plane: "projection_plane",
+        look_at: "look_at",
+        up: "up",
+    }
+    SphereTable {
+        name: "name",
+        center: "center",
+        radius: "radius",
+        color: "color",
+        specular: "specular",
+        reflective: "reflective",
+    }
+    /// `[[sphere_files]]`: a PLY file of spheres, relative to the scene file.
+    SphereFileTable {
+        path: "path",
+    }
+    LightTable {
+        kind: "type",
+        intensity: "intensity",
+        position: "position",
+        direction: "direction",
+    }
+    /// A camera keyframe: the `[camera]` keys that can move.
+    CameraKeyTable {
+        frame: "frame",
+        position: "position",
+        rotation: "rotation",
+        look_at: "look_at",
+        up: "up",
+    }
+    /// A sphere keyframe: the sphere's `name`, then the `[[spheres]]` keys that can change.
+    SphereKeyTable {
+        name: "name",
+        frame: "frame",
+        center: "center",
+        radius: "radius",
+        color: "color",
+        reflective: "reflective",
+    }
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SceneTable {
@@ -253,53 +369,11 @@ struct SceneTable {
     camera: Option<Table<CameraTable>>,
     spheres: Option<TableArray<SphereTable>>,
     lights: Option<TableArray<LightTable>>,
+    sphere_files: Option<TableArray<SphereFileTable>>,
     animation: Option<Spanned<Table<AnimationTable>>>,
 }
 
 #[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct RenderTable {
-    width: Field,
-    height: Field,
-    background: Field,
-    recursion_depth: Field,
-    shadows: Field,
-    epsilon: Field,
-}
-
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct CameraTable {
-    position: Field,
-    rotation: Field,
-    viewport: Field,
-    projection_plane: Field,
-    look_at: Field,
-    up: Field,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SphereTable {
-    name: Field,
-    center: Field,
-    radius: Field,
-    color: Field,
-    specular: Field,
-    reflective: Field,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct LightTable {
-    #[serde(rename = "type")]
-    kind: Field,
-    intensity: Field,
-    position: Field,
-    direction: Field,
-}
-
-#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct AnimationTable {
     frames: Field,
@@ -307,27 +381,78 @@ struct AnimationTable {
     spheres: Option<TableArray<SphereKeyTable>>,
 }
 
-/// A camera keyframe: the `[camera]` keys that can move.
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CameraKeyTable {
-    frame: Field,
-    position: Field,
-    rotation: Field,
-    look_at: Field,
-    up: Field,
+/// Everything but `[[spheres]]`, which each pass reads its own way.
+struct Sections {
+    render: RenderTable,
+    camera: CameraTable,
+    sphere_files: Vec<Spanned<Table<SphereFileTable>>>,
+    lights: Vec<Spanned<Table<LightTable>>>,
+    animation: Option<Spanned<Table<AnimationTable>>>,
 }
 
-/// A sphere keyframe: the sphere's `name`, then the `[[spheres]]` keys that can change.
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SphereKeyTable {
-    name: Field,
-    frame: Field,
-    center: Field,
-    radius: Field,
-    color: Field,
-    reflective: Field,
+/// A key of the loader's hash maps (sphere names, keyframe slots). In unit tests it counts its
+/// comparisons, which shows that a lookup stays cheap however many spheres and keyframes a
+/// scene has (a linear search compares with every entry).
+#[derive(Debug, Eq)]
+struct Key<T>(T);
+
+/// The hash of the value itself, consistent with the equality below.
+impl<T: Hash> Hash for Key<T> {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        self.0.hash(state);
+    }
+}
+
+impl<T: PartialEq> PartialEq for Key<T> {
+    fn eq(&self, other: &Key<T>) -> bool {
+        #[cfg(test)]
+        tests::COMPARISONS.with(|count| count.set(count.get() + 1));
+        self.0 == other.0
+    }
+}
+
+/// The spheres of `[[spheres]]` that have a `name`, by name.
+#[derive(Debug, Default)]
+struct Names {
+    index: HashMap<Key<String>, usize>,
+}
+
+impl Names {
+    /// Records that sphere `index` is called `name`, or gives the index of the sphere already
+    /// called so.
+    fn insert(&mut self, name: &str, index: usize) -> Result<(), usize> {
+        match self.index.entry(Key(name.to_owned())) {
+            Entry::Occupied(first) => Err(*first.get()),
+            Entry::Vacant(slot) => {
+                slot.insert(index);
+                Ok(())
+            }
+        }
+    }
+
+    fn get(&self, name: &str) -> Option<usize> {
+        self.index.get(&Key(name.to_owned())).copied()
+    }
+
+    fn is_empty(&self) -> bool {
+        self.index.is_empty()
+    }
+
+    /// The names in sphere order, quoted, for a message; past a dozen, how many more there are.
+    fn listed(&self) -> String {
+        const SHOWN: usize = 12;
+        let mut names: Vec<_> = self.index.iter().map(|(name, &i)| (i, &name.0)).collect();
+        names.sort_unstable();
+        let mut listed: Vec<_> = names
+            .iter()
+            .take(SHOWN)
+            .map(|(_, n)| format!("{n:?}"))
+            .collect();
+        if names.len() > SHOWN {
+            listed.push(format!("... ({} more)", names.len() - SHOWN));
+        }
+        listed.join(", ")
+    }
 }
 
 /// The tracks of the camera, and the frame of each `[[animation.camera]]` table in file order.
@@ -361,19 +486,54 @@ impl SphereKeys {
 /// 1/sqrt(2) as 0.7071.
 const ROTATION_TOLERANCE: f32 = 1e-3;
 
-const FINITE: &str = "must be a finite number (at most 3.4e38 in magnitude, the f32 range)";
+pub(super) const FINITE: &str =
+    "must be a finite number (at most 3.4e38 in magnitude, the f32 range)";
 const POINT: &str = "must be an array of 3 numbers [x, y, z]";
 const RGB: &str = "must be an array of 3 numbers [r, g, b]";
-const CHANNEL: &str = "must be from 0 to 255";
+
+/// A rule on one number of a sphere, shared by `[[spheres]]` and sphere files.
+pub(super) struct Rule {
+    pub(super) allows: fn(f32) -> bool,
+    /// What is allowed, as the message says it.
+    pub(super) text: &'static str,
+}
+
+pub(super) const RADIUS: Rule = Rule {
+    allows: |radius| radius > 0.0,
+    text: "must be > 0",
+};
+pub(super) const CHANNEL: Rule = Rule {
+    allows: |channel| (0.0..=255.0).contains(&channel),
+    text: "must be from 0 to 255",
+};
+pub(super) const SPECULAR: Rule = Rule {
+    allows: |specular| specular == -1.0 || specular >= 0.0,
+    text: "must be -1 (matte) or a number >= 0",
+};
+pub(super) const REFLECTIVE: Rule = Rule {
+    allows: |reflective| (0.0..=1.0).contains(&reflective),
+    text: "must be from 0 to 1",
+};
 const LIGHT_TYPES: &str = r#""ambient", "point" or "directional""#;
 
 /// Turns the parsed tables into a [`Scene`], reporting problems against the source text.
 struct Checker<'a> {
     source: &'a str,
     file: &'a str,
+    /// The folder of the scene file, where sphere file paths start.
+    base: &'a Path,
 }
 
 impl Checker<'_> {
+    /// The located pass over the whole text.
+    fn located(&self) -> Result<Loaded, SceneError> {
+        let document =
+            toml::Deserializer::parse(self.source).map_err(|error| self.syntax(&error))?;
+        let scene: SceneTable =
+            serde_path_to_error::deserialize(document).map_err(|error| self.structure(error))?;
+        self.scene(scene)
+    }
+
     fn error(
         &self,
         span: Option<Range<usize>>,
@@ -527,6 +687,11 @@ impl Checker<'_> {
         }
     }
 
+    /// A real number that obeys one of the sphere rules.
+    fn rule(&self, value: &Spanned<Value>, key: &str, rule: &Rule) -> Result<f32, SceneError> {
+        self.number_where(value, key, rule.allows, rule.text)
+    }
+
     /// An integer in `u32`; `rule` states the range the caller allows.
     fn integer(&self, value: &Spanned<Value>, key: &str, rule: &str) -> Result<u32, SceneError> {
         match *value.get_ref() {
@@ -561,50 +726,113 @@ impl Checker<'_> {
     }
 
     fn color(&self, value: &Spanned<Value>, key: &str) -> Result<Vec3, SceneError> {
-        let channel = |item: &Spanned<Value>, key: &str| {
-            self.number_where(item, key, |c| (0.0..=255.0).contains(&c), CHANNEL)
-        };
+        let channel = |item: &Spanned<Value>, key: &str| self.rule(item, key, &CHANNEL);
         self.array(value, key, RGB, channel).map(Vec3::from_array)
     }
 
-    fn scene(&self, scene: SceneTable) -> Result<Animation, SceneError> {
-        let render = self.render(scene.render.map(|table| table.0).unwrap_or_default())?;
-        let camera_table = scene.camera.map(|table| table.0).unwrap_or_default();
-        let camera = self.camera(&camera_table)?;
+    /// The located pass: the document as serde read it.
+    fn scene(&self, scene: SceneTable) -> Result<Loaded, SceneError> {
+        let sections = Sections {
+            render: scene.render.map(|table| table.0).unwrap_or_default(),
+            camera: scene.camera.map(|table| table.0).unwrap_or_default(),
+            sphere_files: scene.sphere_files.map_or_else(Vec::new, |array| array.0),
+            lights: scene.lights.map_or_else(Vec::new, |array| array.0),
+            animation: scene.animation,
+        };
         let sphere_tables = scene.spheres.map_or_else(Vec::new, |array| array.0);
-        if let Some(table) = sphere_tables.get(MAX_SPHERES) {
-            return Err(self.error(
-                Some(table.span()),
-                Some(format!("spheres[{MAX_SPHERES}]")),
-                format!(
-                    "is one sphere too many: a scene holds at most {MAX_SPHERES} spheres, got {}",
-                    sphere_tables.len()
-                ),
-            ));
-        }
-        let names = self.sphere_names(&sphere_tables)?;
-        let spheres = sphere_tables
-            .iter()
-            .enumerate()
-            .map(|(index, table)| self.sphere(table, &format!("spheres[{index}]")))
-            .collect::<Result<_, _>>()?;
-        let scene_animation = scene.animation;
-        let lights = scene.lights.map_or_else(Vec::new, |array| array.0);
-        let lights = lights
+        self.assemble(sections, || {
+            if let Some(table) = sphere_tables.get(MAX_SPHERES) {
+                return Err(self.too_many(table.span()));
+            }
+            let names = self.sphere_names(&sphere_tables)?;
+            let spheres = sphere_tables
+                .iter()
+                .enumerate()
+                .map(|(index, table)| self.sphere(table, &format!("spheres[{index}]")))
+                .collect::<Result<_, _>>()?;
+            Ok((spheres, names))
+        })
+    }
+
+    /// The error for `[[spheres]]` table number `MAX_SPHERES` (at `span`), one past the cap.
+    fn too_many(&self, span: Range<usize>) -> SceneError {
+        self.error(
+            Some(span),
+            Some(format!("spheres[{MAX_SPHERES}]")),
+            format!("is one sphere too many: a scene holds at most {MAX_SPHERES} spheres"),
+        )
+    }
+
+    /// The scene from its sections, in the order the located pass has always checked them,
+    /// with `[[spheres]]` (checked, with their names) from `spheres`, then the sphere files.
+    fn assemble(
+        &self,
+        sections: Sections,
+        spheres: impl FnOnce() -> Result<(Vec<Sphere>, Names), SceneError>,
+    ) -> Result<Loaded, SceneError> {
+        let render = self.render(sections.render)?;
+        let camera = self.camera(&sections.camera)?;
+        let (mut spheres, names) = spheres()?;
+        let lights = sections
+            .lights
             .iter()
             .enumerate()
             .map(|(index, table)| self.light(table, &format!("lights[{index}]")))
             .collect::<Result<_, _>>()?;
+        let mut sources = vec![SphereSource {
+            file: self.file.to_owned(),
+            spheres: spheres.len(),
+        }];
+        for (index, table) in sections.sphere_files.iter().enumerate() {
+            sources.push(self.sphere_file(table, index, &mut spheres)?);
+        }
         let scene = Scene {
             render,
             camera,
             spheres,
             lights,
         };
-        match &scene_animation {
-            None => Ok(Animation::still(scene)),
-            Some(table) => self.animation(scene, &camera_table, &names, table),
+        let animation = match &sections.animation {
+            None => Animation::still(scene),
+            Some(table) => self.animation(scene, &sections.camera, &names, table)?,
+        };
+        Ok(Loaded { animation, sources })
+    }
+
+    /// Appends the spheres of `[[sphere_files]]` table `index` to `spheres`.
+    fn sphere_file(
+        &self,
+        table: &Spanned<Table<SphereFileTable>>,
+        index: usize,
+        spheres: &mut Vec<Sphere>,
+    ) -> Result<SphereSource, SceneError> {
+        let key = format!("sphere_files[{index}]");
+        let what = "a PLY file, relative to this scene file";
+        let value = self.required(&table.get_ref().0.path, table.span(), &key, "path", what)?;
+        let key = format!("{key}.path");
+        let relative = match value.get_ref() {
+            Value::String(path) if !path.is_empty() => path,
+            _ => return Err(self.invalid(value, &key, "must be a non-empty string (a file path)")),
+        };
+        let path = self.base.join(relative);
+        let file = path.display().to_string();
+        // A file that is not there is this scene file's mistake: say where it is named.
+        match std::fs::metadata(&path) {
+            Ok(metadata) if metadata.is_dir() => {
+                let message = format!("names {file}, which is a directory, not a PLY file");
+                return Err(self.at(value, &key, &message));
+            }
+            Ok(_) => {}
+            Err(error) => {
+                let message = format!("names {file}, which cannot be read: {}", io_reason(&error));
+                return Err(self.at(value, &key, &message));
+            }
         }
+        let count = ply::read_spheres(&path, &file, spheres)?;
+        Ok(SphereSource {
+            file,
+            spheres: count,
+        })
     }
 
     fn render(&self, table: RenderTable) -> Result<RenderSettings, SceneError> {
@@ -717,9 +945,7 @@ impl Checker<'_> {
         let specular = match &sphere.specular {
             None => None,
             Some(value) => {
-                let key = format!("{key}.specular");
-                let rule = "must be -1 (matte) or a number >= 0";
-                let specular = self.number_where(value, &key, |s| s == -1.0 || s >= 0.0, rule)?;
+                let specular = self.rule(value, &format!("{key}.specular"), &SPECULAR)?;
                 (specular != -1.0).then_some(specular)
             }
         };
@@ -737,38 +963,37 @@ impl Checker<'_> {
     }
 
     fn radius(&self, value: &Spanned<Value>, key: &str) -> Result<f32, SceneError> {
-        self.number_where(value, key, |r| r > 0.0, "must be > 0")
+        self.rule(value, key, &RADIUS)
     }
 
     fn reflective(&self, value: &Spanned<Value>, key: &str) -> Result<f32, SceneError> {
-        let rule = "must be from 0 to 1";
-        self.number_where(value, key, |r| (0.0..=1.0).contains(&r), rule)
+        self.rule(value, key, &REFLECTIVE)
     }
 
     /// The optional sphere `name`s that keyframes refer to: distinct, non-empty strings.
-    fn sphere_names(
-        &self,
-        spheres: &[Spanned<Table<SphereTable>>],
-    ) -> Result<Vec<(String, usize)>, SceneError> {
-        let mut names: Vec<(String, usize)> = Vec::new();
+    fn sphere_names(&self, spheres: &[Spanned<Table<SphereTable>>]) -> Result<Names, SceneError> {
+        let mut names = Names::default();
         for (index, table) in spheres.iter().enumerate() {
-            let Some(value) = &table.get_ref().0.name else {
-                continue;
-            };
-            let key = format!("spheres[{index}].name");
-            let name = match value.get_ref() {
-                Value::String(name) if !name.is_empty() => name,
-                _ => return Err(self.invalid(value, &key, "must be a non-empty string")),
-            };
-            if let Some((_, first)) = names.iter().find(|(known, _)| known == name) {
-                let message = format!(
-                    "{name:?} is already the name of spheres[{first}]; names must be unique"
-                );
-                return Err(self.at(value, &key, &message));
-            }
-            names.push((name.clone(), index));
+            self.sphere_name(&table.get_ref().0.name, index, &mut names)?;
         }
         Ok(names)
+    }
+
+    /// Records the `name` of sphere `index`, if it has one.
+    fn sphere_name(&self, name: &Field, index: usize, names: &mut Names) -> Result<(), SceneError> {
+        let Some(value) = name else {
+            return Ok(());
+        };
+        let key = format!("spheres[{index}].name");
+        let name = match value.get_ref() {
+            Value::String(name) if !name.is_empty() => name,
+            _ => return Err(self.invalid(value, &key, "must be a non-empty string")),
+        };
+        names.insert(name, index).map_err(|first| {
+            let message =
+                format!("{name:?} is already the name of spheres[{first}]; names must be unique");
+            self.at(value, &key, &message)
+        })
     }
 
     /// The `frame` of a keyframe table, required and within the animation's `frames`.
@@ -795,7 +1020,7 @@ impl Checker<'_> {
         &self,
         scene: Scene,
         camera: &CameraTable,
-        names: &[(String, usize)],
+        names: &Names,
         table: &Spanned<Table<AnimationTable>>,
     ) -> Result<Animation, SceneError> {
         let animation = &table.get_ref().0;
@@ -821,7 +1046,7 @@ impl Checker<'_> {
             .spheres
             .as_ref()
             .map_or(&[][..], |keys| &keys.0[..]);
-        let spheres = self.sphere_keys(scene.spheres.len(), names, sphere_keys, frames)?;
+        let spheres = self.sphere_keys(names, sphere_keys, frames)?;
         let looks_at = matches!(camera_tracks.aim, Aim::LookAt { .. });
         let animation = Animation::new(
             scene,
@@ -873,7 +1098,7 @@ impl Checker<'_> {
                 .as_ref()
                 .map(|_| ("look_at", "camera.look_at".to_owned()))
         };
-        let mut seen = Vec::new();
+        let mut seen = HashMap::new();
         let mut first_up = None;
         let mut key_frames = Vec::new();
         for (index, table) in keys.iter().enumerate() {
@@ -972,43 +1197,38 @@ impl Checker<'_> {
         }
     }
 
-    /// The tracks of each sphere, by index, from `[[animation.spheres]]`.
+    /// The tracks of the spheres that `[[animation.spheres]]` keys, with their indices.
     fn sphere_keys(
         &self,
-        count: usize,
-        names: &[(String, usize)],
+        names: &Names,
         keys: &[Spanned<Table<SphereKeyTable>>],
         frames: u32,
-    ) -> Result<Vec<SphereTracks>, SceneError> {
-        let mut tracks = vec![SphereKeys::default(); count];
-        let mut seen = Vec::new();
+    ) -> Result<Vec<(usize, SphereTracks)>, SceneError> {
+        let mut tracks: HashMap<usize, SphereKeys> = HashMap::new();
+        let mut seen = HashMap::new();
         for (index, table) in keys.iter().enumerate() {
             let key = format!("animation.spheres[{index}]");
             let entry = &table.get_ref().0;
             let what = "the name of a sphere in [[spheres]]";
             let name_value = self.required(&entry.name, table.span(), &key, "name", what)?;
             let name_key = format!("{key}.name");
-            let named = match name_value.get_ref() {
-                Value::String(name) => names.iter().find(|(known, _)| known == name),
+            let (name, sphere) = match name_value.get_ref() {
+                Value::String(name) => (name, names.get(name)),
                 _ => return Err(self.invalid(name_value, &name_key, "must be a string")),
             };
-            let Some((name, sphere)) = named else {
-                let known = names
-                    .iter()
-                    .map(|(name, _)| format!("{name:?}"))
-                    .collect::<Vec<_>>();
-                let rule = if known.is_empty() {
+            let Some(sphere) = sphere else {
+                let rule = if names.is_empty() {
                     "must name a sphere, but no sphere has a `name`; give one in [[spheres]]"
                         .to_owned()
                 } else {
-                    format!("must name a sphere: {}", known.join(", "))
+                    format!("must name a sphere: {}", names.listed())
                 };
                 return Err(self.invalid(name_value, &name_key, &rule));
             };
             let (frame, frame_value) = self.key_frame(&entry.frame, table.span(), &key, frames)?;
             let target = format!("sphere {name:?}");
-            self.once(&mut seen, (*sphere, frame), frame_value, &key, &target)?;
-            let keys = &mut tracks[*sphere];
+            self.once(&mut seen, (sphere, frame), frame_value, &key, &target)?;
+            let keys = tracks.entry(sphere).or_default();
             let fields = [
                 &entry.center,
                 &entry.radius,
@@ -1037,25 +1257,35 @@ impl Checker<'_> {
                     .push((frame, self.reflective(value, &format!("{key}.reflective"))?));
             }
         }
-        Ok(tracks.into_iter().map(SphereKeys::into_tracks).collect())
+        let mut tracks: Vec<_> = tracks
+            .into_iter()
+            .map(|(sphere, keys)| (sphere, keys.into_tracks()))
+            .collect();
+        tracks.sort_unstable_by_key(|&(sphere, _)| sphere);
+        Ok(tracks)
     }
 
     /// Refuses a second keyframe of the same camera or sphere at the same frame.
-    fn once<T: PartialEq>(
+    fn once<T: Hash + Eq>(
         &self,
-        seen: &mut Vec<(T, String)>,
+        seen: &mut HashMap<Key<T>, String>,
         slot: T,
         frame_value: &Spanned<Value>,
         key: &str,
         target: &str,
     ) -> Result<(), SceneError> {
-        if let Some((_, first)) = seen.iter().find(|(known, _)| *known == slot) {
-            let message =
-                format!("is already a keyframe of {target} ({first}); one keyframe per frame");
-            return Err(self.at(frame_value, &format!("{key}.frame"), &message));
+        match seen.entry(Key(slot)) {
+            Entry::Occupied(first) => {
+                let first = first.get();
+                let message =
+                    format!("is already a keyframe of {target} ({first}); one keyframe per frame");
+                Err(self.at(frame_value, &format!("{key}.frame"), &message))
+            }
+            Entry::Vacant(slot) => {
+                slot.insert(key.to_owned());
+                Ok(())
+            }
         }
-        seen.push((slot, key.to_owned()));
-        Ok(())
     }
 
     fn light(&self, table: &Spanned<Table<LightTable>>, key: &str) -> Result<Light, SceneError> {
@@ -1159,6 +1389,102 @@ fn key_path(path: &serde_path_to_error::Path) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::line_column;
+
+    thread_local! {
+        /// Comparisons of [`super::Key`]s made on this thread.
+        pub(super) static COMPARISONS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+    }
+
+    use super::{fast, Checker, Path};
+
+    fn checker<'a>(source: &'a str) -> Checker<'a> {
+        Checker {
+            source,
+            file: "scene.toml",
+            base: Path::new(""),
+        }
+    }
+
+    /// Scene files of every shape the project ships.
+    const CORPUS: [&str; 4] = [
+        include_str!("../../scenes/book/raytracer-05.toml"),
+        include_str!("../../scenes/book/raytracer-06.toml"),
+        include_str!("../../scenes/book/raytracer-01-noground.toml"),
+        include_str!("../../scenes/animation/orbit.toml"),
+    ];
+
+    #[test]
+    fn the_fast_pass_reads_the_shipped_scenes() {
+        for source in CORPUS {
+            let fast = fast::parse(&checker(source)).expect("the fast pass reads it");
+            assert_eq!(fast, checker(source).located());
+        }
+    }
+
+    /// Wherever the fast pass gives an answer, scene or error, it is the located pass's: over
+    /// every one-byte deletion and a few insertions at every position of the shipped scenes.
+    #[test]
+    fn the_fast_pass_agrees_with_the_located_pass_or_defers() {
+        let inserts = [
+            "x", "\n", "[", "]", "\"", "-", "1", ".", "#", " = ", ",", "'", "\r",
+        ];
+        let mut answered = 0;
+        for source in CORPUS {
+            for at in (0..source.len()).filter(|&at| source.is_char_boundary(at)) {
+                let deleted = source[..at].to_owned() + source[at..].get(1..).unwrap_or("");
+                let variants = inserts
+                    .iter()
+                    .map(|insert| format!("{}{insert}{}", &source[..at], &source[at..]))
+                    .chain(std::iter::once(deleted));
+                for text in variants.filter(|text| std::str::from_utf8(text.as_bytes()).is_ok()) {
+                    if let Some(fast) = fast::parse(&checker(&text)) {
+                        answered += 1;
+                        assert_eq!(fast, checker(&text).located(), "{text}");
+                    }
+                }
+            }
+        }
+        assert!(
+            answered > 10_000,
+            "the fast pass answered only {answered} times"
+        );
+    }
+
+    /// 10^5 named spheres, each moved by a keyframe, and 10^5 camera keyframes: every name and
+    /// keyframe is looked up a constant number of times (a linear search would compare each
+    /// with all before it, 5e9 comparisons), in both passes.
+    #[test]
+    fn names_and_keyframes_load_in_linear_work() {
+        let count = 100_000;
+        let mut text = String::new();
+        for i in 0..count {
+            text += &format!(
+                "[[spheres]]\nname = \"s{i}\"\ncenter = [0, 0, 5]\nradius = 1\ncolor = [1, 2, 3]\n"
+            );
+        }
+        text += &format!("[animation]\nframes = {count}\n");
+        for i in 0..count {
+            text += &format!("[[animation.spheres]]\nname = \"s{i}\"\nframe = {i}\nradius = 2\n");
+            text += &format!("[[animation.camera]]\nframe = {i}\nposition = [0, {i}, 0]\n");
+        }
+        let fast = || fast::parse(&checker(&text)).expect("the fast pass reads it");
+        let located = || checker(&text).located();
+        for pass in [&fast as &dyn Fn() -> _, &located] {
+            COMPARISONS.with(|count| count.set(0));
+            let animation = pass().unwrap().animation;
+            assert_eq!(animation.scene_at(7).spheres[7].radius, 2.0);
+            let comparisons = COMPARISONS.with(|count| count.get());
+            assert!(
+                comparisons <= 4 * count,
+                "{comparisons} key comparisons for {count} spheres"
+            );
+            // And the comparisons are counted: every keyframe looks its sphere up.
+            assert!(
+                comparisons >= count,
+                "{comparisons} key comparisons for {count} spheres"
+            );
+        }
+    }
 
     #[test]
     fn line_column_counts_lines_and_characters_from_one() {

@@ -8,11 +8,14 @@ pub mod animation;
 pub mod book;
 mod camera;
 pub mod load;
+pub mod ply;
 pub mod random;
 
 pub use animation::{Animation, MAX_FRAMES};
 pub use camera::{Camera, Viewport};
-pub use load::{load_animation, load_scene, parse_animation, parse_scene};
+pub use load::{
+    load, load_animation, load_scene, parse_animation, parse_scene, Loaded, SphereSource,
+};
 
 use glam::Vec3;
 

@@ -1,0 +1,687 @@
+//! Sphere files: PLY (ascii, binary little and big endian) read straight into the scene model.
+//!
+//! The header is read line by line; then the data is streamed through a buffer, value by value,
+//! into the scene's `Vec<Sphere>`, with no per-vertex maps or strings. The vertex count is checked
+//! against the file's size and the scene's sphere cap before anything is allocated for it, and
+//! every value against the same rules as `[[spheres]]` ([`super::load`]), so that a bad file is
+//! refused naming the file, the vertex and the property.
+//!
+//! Elements before `vertex` are read past (their lists included); what follows the vertices is
+//! not read. Properties that name no sphere field are skipped.
+
+use std::fs::File;
+use std::io::{BufRead, BufReader, ErrorKind, Read};
+use std::path::Path;
+
+use glam::Vec3;
+
+use super::load::{Rule, CHANNEL, FINITE, RADIUS, REFLECTIVE, SPECULAR};
+use super::{Sphere, MAX_SPHERES};
+use crate::error::SceneError;
+
+/// A header line longer than this is not a PLY header (a binary file read as text, say).
+const MAX_HEADER_LINE: usize = 4096;
+/// Nor is a header of more lines than this.
+const MAX_HEADER_LINES: usize = 10_000;
+/// Read buffer: large enough that the per-value reads stay in memory most of the time.
+const BUFFER_BYTES: usize = 1 << 20;
+
+/// The scalar types of PLY, under either of their names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Scalar {
+    Char,
+    UChar,
+    Short,
+    UShort,
+    Int,
+    UInt,
+    Float,
+    Double,
+}
+
+impl Scalar {
+    fn parse(name: &str) -> Option<Scalar> {
+        Some(match name {
+            "char" | "int8" => Scalar::Char,
+            "uchar" | "uint8" => Scalar::UChar,
+            "short" | "int16" => Scalar::Short,
+            "ushort" | "uint16" => Scalar::UShort,
+            "int" | "int32" => Scalar::Int,
+            "uint" | "uint32" => Scalar::UInt,
+            "float" | "float32" => Scalar::Float,
+            "double" | "float64" => Scalar::Double,
+            _ => return None,
+        })
+    }
+
+    fn bytes(self) -> usize {
+        match self {
+            Scalar::Char | Scalar::UChar => 1,
+            Scalar::Short | Scalar::UShort => 2,
+            Scalar::Int | Scalar::UInt | Scalar::Float => 4,
+            Scalar::Double => 8,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Scalar::Char => "char",
+            Scalar::UChar => "uchar",
+            Scalar::Short => "short",
+            Scalar::UShort => "ushort",
+            Scalar::Int => "int",
+            Scalar::UInt => "uint",
+            Scalar::Float => "float",
+            Scalar::Double => "double",
+        }
+    }
+
+    /// The range of an integer type; `None` for the two real ones.
+    fn integer_range(self) -> Option<(i64, i64)> {
+        Some(match self {
+            Scalar::Char => (i8::MIN.into(), i8::MAX.into()),
+            Scalar::UChar => (0, u8::MAX.into()),
+            Scalar::Short => (i16::MIN.into(), i16::MAX.into()),
+            Scalar::UShort => (0, u16::MAX.into()),
+            Scalar::Int => (i32::MIN.into(), i32::MAX.into()),
+            Scalar::UInt => (0, u32::MAX.into()),
+            Scalar::Float | Scalar::Double => return None,
+        })
+    }
+
+    /// `value` as the file wrote it, for messages: integers without a fraction, a float with
+    /// the digits of its own precision.
+    fn show(self, value: f64) -> String {
+        match self {
+            Scalar::Float => (value as f32).to_string(),
+            Scalar::Double => value.to_string(),
+            _ => (value as i64).to_string(),
+        }
+    }
+}
+
+/// The fields of a sphere that vertex properties fill, in the order they are checked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Field {
+    X,
+    Y,
+    Z,
+    Radius,
+    Red,
+    Green,
+    Blue,
+    Specular,
+    Reflective,
+}
+
+const FIELDS: [(Field, &str); 9] = [
+    (Field::X, "x"),
+    (Field::Y, "y"),
+    (Field::Z, "z"),
+    (Field::Radius, "radius"),
+    (Field::Red, "red"),
+    (Field::Green, "green"),
+    (Field::Blue, "blue"),
+    (Field::Specular, "specular"),
+    (Field::Reflective, "reflective"),
+];
+
+/// What a field takes when the file has no property for it (SCENES.md).
+const DEFAULTS: [f64; 9] = [0.0, 0.0, 0.0, 0.0, 255.0, 255.0, 255.0, -1.0, 0.0];
+
+#[derive(Debug, Clone, Copy)]
+enum Kind {
+    Scalar(Scalar),
+    /// A list: the type of its length, and of its items.
+    List(Scalar, Scalar),
+}
+
+#[derive(Debug)]
+struct Property {
+    name: String,
+    kind: Kind,
+    /// The sphere field it fills, for a scalar property of the vertex element.
+    field: Option<Field>,
+}
+
+#[derive(Debug)]
+struct Element {
+    name: String,
+    count: u64,
+    properties: Vec<Property>,
+    /// The header line that declares it.
+    line: usize,
+}
+
+impl Element {
+    /// The fewest bytes one element's data can take: lists may be empty, and an ascii value is
+    /// at least one character and a separator.
+    fn min_bytes(&self, format: Format) -> u64 {
+        let per_value = |scalar: Scalar| match format {
+            Format::Ascii => 2,
+            Format::Binary { .. } => scalar.bytes() as u64,
+        };
+        self.properties
+            .iter()
+            .map(|property| match property.kind {
+                Kind::Scalar(scalar) | Kind::List(scalar, _) => per_value(scalar),
+            })
+            .sum()
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Format {
+    Ascii,
+    Binary { big_endian: bool },
+}
+
+/// A PLY file being read: its name in messages, and the error constructors.
+struct Reading<'a> {
+    file: &'a str,
+}
+
+impl Reading<'_> {
+    fn error(&self, line: Option<usize>, message: String) -> SceneError {
+        SceneError {
+            file: self.file.to_owned(),
+            location: line.map(|line| (line, 1)),
+            key: None,
+            message,
+        }
+    }
+
+    fn io(&self, error: &std::io::Error) -> SceneError {
+        self.error(
+            None,
+            format!("cannot read: {}", super::load::io_reason(error)),
+        )
+    }
+}
+
+/// Appends the spheres of the PLY file at `path` (`file` names it in messages) to `spheres`,
+/// and returns how many it held. Refuses a file that would take the scene past
+/// [`MAX_SPHERES`].
+pub fn read_spheres(
+    path: &Path,
+    file: &str,
+    spheres: &mut Vec<Sphere>,
+) -> Result<usize, SceneError> {
+    let reading = Reading { file };
+    let opened = File::open(path).and_then(|f| f.metadata().map(|m| (f, m)));
+    let (handle, metadata) = opened.map_err(|error| reading.io(&error))?;
+    if metadata.is_dir() {
+        return Err(reading.error(None, "is a directory, not a PLY file".to_owned()));
+    }
+    let mut input = BufReader::with_capacity(BUFFER_BYTES, handle);
+    let (format, elements, header_bytes) = header(&mut input, &reading)?;
+    let vertex_at = elements
+        .iter()
+        .position(|element| element.name == "vertex")
+        .ok_or_else(|| {
+            reading.error(
+                None,
+                "has no `vertex` element (one vertex per sphere)".to_owned(),
+            )
+        })?;
+    let vertex = &elements[vertex_at];
+    for (field, name) in &FIELDS[..4] {
+        if !vertex.properties.iter().any(|p| p.field == Some(*field)) {
+            let message = format!(
+                "the vertex element has no property `{name}`: x, y, z and radius are required"
+            );
+            return Err(reading.error(Some(vertex.line), message));
+        }
+    }
+    // Refuse an impossible count before allocating for it.
+    let needed = elements[..=vertex_at]
+        .iter()
+        .try_fold(0u64, |sum, e| {
+            e.count.checked_mul(e.min_bytes(format))?.checked_add(sum)
+        })
+        .unwrap_or(u64::MAX);
+    let available = metadata.len().saturating_sub(header_bytes);
+    // The last ascii value needs no separator.
+    let needed = if format == Format::Ascii {
+        needed.saturating_sub(1)
+    } else {
+        needed
+    };
+    if needed > available {
+        let message = format!(
+            "declares {} vertices, which take at least {needed} bytes, but {available} bytes follow the header: the file is truncated or the count is wrong",
+            vertex.count
+        );
+        return Err(reading.error(Some(vertex.line), message));
+    }
+    let room = MAX_SPHERES - spheres.len().min(MAX_SPHERES);
+    let count = usize::try_from(vertex.count).ok().filter(|&count| count <= room).ok_or_else(|| {
+        let message = format!(
+            "declares {} vertices; with the {} spheres before it the scene would hold more than {MAX_SPHERES} (the sphere cap)",
+            vertex.count,
+            spheres.len()
+        );
+        reading.error(Some(vertex.line), message)
+    })?;
+    spheres.try_reserve_exact(count).map_err(|_| {
+        reading.error(
+            None,
+            format!("cannot allocate memory for {count} more spheres"),
+        )
+    })?;
+    match format {
+        Format::Ascii => data(
+            &mut Ascii::new(input),
+            &reading,
+            &elements[..=vertex_at],
+            spheres,
+        ),
+        Format::Binary { big_endian } => data(
+            &mut Binary { input, big_endian },
+            &reading,
+            &elements[..=vertex_at],
+            spheres,
+        ),
+    }?;
+    Ok(count)
+}
+
+/// Reads the header: the format, the elements, and the header's length in bytes.
+fn header(
+    input: &mut impl BufRead,
+    reading: &Reading,
+) -> Result<(Format, Vec<Element>, u64), SceneError> {
+    let mut line = Vec::new();
+    let mut bytes = 0u64;
+    let mut number = 0;
+    let mut format = None;
+    let mut elements: Vec<Element> = Vec::new();
+    loop {
+        line.clear();
+        let read = input
+            .by_ref()
+            .take(MAX_HEADER_LINE as u64 + 1)
+            .read_until(b'\n', &mut line)
+            .map_err(|error| reading.io(&error))?;
+        number += 1;
+        bytes += read as u64;
+        let not_ply = || {
+            reading.error(
+                None,
+                "is not a PLY file: it must start with the line `ply`".to_owned(),
+            )
+        };
+        // Past the first line, what is wrong with a line that is not a whole header line.
+        let problem = match std::str::from_utf8(&line) {
+            Ok(_) if read > MAX_HEADER_LINE => Some("is not a PLY header line (too long)"),
+            Ok(text) if !text.ends_with('\n') => {
+                Some("the header ends before `end_header`: the file is truncated")
+            }
+            Ok(_) => None,
+            Err(_) => Some("is not a PLY header line (not text)"),
+        };
+        if let Some(problem) = problem {
+            return Err(if number == 1 {
+                not_ply()
+            } else {
+                reading.error(Some(number), problem.to_owned())
+            });
+        }
+        let text = std::str::from_utf8(&line).expect("checked above");
+        let text = text.trim_end_matches(['\n', '\r']);
+        if number == 1 {
+            if text != "ply" {
+                return Err(not_ply());
+            }
+            continue;
+        }
+        if number > MAX_HEADER_LINES {
+            return Err(reading.error(
+                Some(number),
+                format!("the header is longer than {MAX_HEADER_LINES} lines"),
+            ));
+        }
+        let bad = |message: String| reading.error(Some(number), message);
+        let words: Vec<&str> = text.split_ascii_whitespace().collect();
+        match words.as_slice() {
+            [] | ["comment" | "obj_info", ..] => {}
+            ["format", name, version] => {
+                if format.is_some() {
+                    return Err(bad("a second `format` line".to_owned()));
+                }
+                format = Some(match *name {
+                    "ascii" => Format::Ascii,
+                    "binary_little_endian" => Format::Binary { big_endian: false },
+                    "binary_big_endian" => Format::Binary { big_endian: true },
+                    _ => return Err(bad(format!(
+                        "unknown format `{name}`; PLY formats are ascii, binary_little_endian and binary_big_endian"
+                    ))),
+                });
+                if *version != "1.0" {
+                    return Err(bad(format!("unknown PLY version {version}; only 1.0 is defined")));
+                }
+            }
+            ["element", name, count] => {
+                let count = count.parse::<u64>().map_err(|_| {
+                    bad(format!("element `{name}` has the count `{count}`, which is not an integer >= 0"))
+                })?;
+                elements.push(Element { name: (*name).to_owned(), count, properties: Vec::new(), line: number });
+            }
+            ["property", rest @ ..] => {
+                let Some(element) = elements.last_mut() else {
+                    return Err(bad("a property before any element".to_owned()));
+                };
+                let (kind, name) = match rest {
+                    [scalar, name] => (Scalar::parse(scalar).map(Kind::Scalar), *name),
+                    ["list", count, item, name] => {
+                        let count = Scalar::parse(count).filter(|c| c.integer_range().is_some());
+                        (count.zip(Scalar::parse(item)).map(|(c, i)| Kind::List(c, i)), *name)
+                    }
+                    _ => return Err(bad(format!("`{text}` is not a property line (`property TYPE NAME` or `property list COUNT_TYPE TYPE NAME`)"))),
+                };
+                let Some(kind) = kind else {
+                    return Err(bad(format!(
+                        "unknown type in `{text}`; PLY types are char, uchar, short, ushort, int, uint, float, double (or int8 ... float64), list lengths an integer type"
+                    )));
+                };
+                if element.properties.iter().any(|p| p.name == name) {
+                    return Err(bad(format!("element `{}` has two properties `{name}`", element.name)));
+                }
+                let field = FIELDS.iter().find(|(_, n)| *n == name).map(|(f, _)| *f);
+                let field = if element.name == "vertex" { field } else { None };
+                if let (Some(_), Kind::List(..)) = (field, kind) {
+                    return Err(bad(format!("vertex property `{name}` must be a number, not a list")));
+                }
+                element.properties.push(Property { name: name.to_owned(), kind, field });
+            }
+            ["end_header"] => {
+                let format = format.ok_or_else(|| bad("the header has no `format` line".to_owned()))?;
+                return Ok((format, elements, bytes));
+            }
+            _ => return Err(bad(format!(
+                "`{}` is not a PLY header line (format, element, property, comment, obj_info, end_header)",
+                cut(text)
+            ))),
+        }
+    }
+}
+
+/// At most 60 characters of `text`, for quoting.
+fn cut(text: &str) -> String {
+    match text.char_indices().nth(60) {
+        Some((end, _)) => format!("{} ...", &text[..end]),
+        None => text.to_owned(),
+    }
+}
+
+/// A value that cannot be read, before it is placed at its vertex and property.
+enum Unreadable {
+    /// The file ends first.
+    End,
+    /// An ascii word that is not a number of the type.
+    Word(String),
+    Io(std::io::Error),
+}
+
+/// The data section, one value at a time, in either encoding.
+trait Values {
+    fn value(&mut self, scalar: Scalar) -> Result<f64, Unreadable>;
+}
+
+struct Binary<R> {
+    input: R,
+    big_endian: bool,
+}
+
+impl<R: Read> Values for Binary<R> {
+    #[inline]
+    fn value(&mut self, scalar: Scalar) -> Result<f64, Unreadable> {
+        let mut bytes = [0u8; 8];
+        let bytes = &mut bytes[..scalar.bytes()];
+        self.input
+            .read_exact(bytes)
+            .map_err(|error| match error.kind() {
+                ErrorKind::UnexpectedEof => Unreadable::End,
+                _ => Unreadable::Io(error),
+            })?;
+        if !self.big_endian {
+            bytes.reverse();
+        }
+        // Big endian from here on.
+        let b = |i: usize| bytes[i];
+        Ok(match scalar {
+            Scalar::Char => f64::from(b(0) as i8),
+            Scalar::UChar => f64::from(b(0)),
+            Scalar::Short => f64::from(i16::from_be_bytes([b(0), b(1)])),
+            Scalar::UShort => f64::from(u16::from_be_bytes([b(0), b(1)])),
+            Scalar::Int => f64::from(i32::from_be_bytes([b(0), b(1), b(2), b(3)])),
+            Scalar::UInt => f64::from(u32::from_be_bytes([b(0), b(1), b(2), b(3)])),
+            Scalar::Float => f64::from(f32::from_be_bytes([b(0), b(1), b(2), b(3)])),
+            Scalar::Double => f64::from_be_bytes(std::array::from_fn(b)),
+        })
+    }
+}
+
+struct Ascii<R> {
+    input: R,
+    word: Vec<u8>,
+}
+
+impl<R: BufRead> Ascii<R> {
+    fn new(input: R) -> Ascii<R> {
+        Ascii {
+            input,
+            word: Vec::with_capacity(64),
+        }
+    }
+
+    /// The next whitespace-separated word into `self.word`; false at the end of the file.
+    fn next_word(&mut self) -> std::io::Result<bool> {
+        self.word.clear();
+        loop {
+            let buffer = self.input.fill_buf()?;
+            if buffer.is_empty() {
+                return Ok(!self.word.is_empty());
+            }
+            let mut used = 0;
+            let mut done = false;
+            for &byte in buffer {
+                used += 1;
+                if byte.is_ascii_whitespace() {
+                    if !self.word.is_empty() {
+                        done = true;
+                        break;
+                    }
+                } else if self.word.len() < 64 {
+                    self.word.push(byte);
+                }
+            }
+            self.input.consume(used);
+            if done {
+                return Ok(true);
+            }
+        }
+    }
+}
+
+impl<R: BufRead> Values for Ascii<R> {
+    fn value(&mut self, scalar: Scalar) -> Result<f64, Unreadable> {
+        if !self.next_word().map_err(Unreadable::Io)? {
+            return Err(Unreadable::End);
+        }
+        let word = std::str::from_utf8(&self.word).unwrap_or("");
+        let value = match scalar.integer_range() {
+            Some((low, high)) => word
+                .parse::<i64>()
+                .ok()
+                .filter(|v| (low..=high).contains(v))
+                .map(|v| v as f64),
+            // Decimal text, read as TOML's numbers are: to the nearest double, then to f32.
+            None => word.parse::<f64>().ok(),
+        };
+        value.ok_or_else(|| Unreadable::Word(String::from_utf8_lossy(&self.word).into_owned()))
+    }
+}
+
+/// Reads `elements` (the vertex element last) and appends a sphere per vertex.
+fn data(
+    values: &mut impl Values,
+    reading: &Reading,
+    elements: &[Element],
+    spheres: &mut Vec<Sphere>,
+) -> Result<(), SceneError> {
+    let (vertex, before) = elements
+        .split_last()
+        .expect("the vertex element is included");
+    let unreadable = |element: &Element, index: u64, property: &Property, problem: Unreadable| {
+        let what = if element.name == "vertex" {
+            format!("vertex {index}")
+        } else {
+            format!("element `{}` {index}", element.name)
+        };
+        let message = match problem {
+            Unreadable::End => format!(
+                "{what}: the data ends before property `{}`: the file is truncated (the header declares {} `{}` elements)",
+                property.name, element.count, element.name
+            ),
+            Unreadable::Word(word) => {
+                let scalar = match property.kind {
+                    Kind::Scalar(scalar) | Kind::List(_, scalar) => scalar,
+                };
+                format!("{what}: property `{}` must be a {} number, got `{word}`", property.name, scalar.name())
+            }
+            Unreadable::Io(error) => format!("cannot read: {}", super::load::io_reason(&error)),
+        };
+        reading.error(None, message)
+    };
+    // One element's values, each handed to `keep` with its property.
+    let mut read_one = |element: &Element, index: u64, keep: &mut dyn FnMut(&Property, f64)| {
+        for property in &element.properties {
+            let fail = |problem| unreadable(element, index, property, problem);
+            match property.kind {
+                Kind::Scalar(scalar) => keep(property, values.value(scalar).map_err(fail)?),
+                Kind::List(count, item) => {
+                    let length = values.value(count).map_err(fail)?;
+                    if length < 0.0 {
+                        return Err(fail(Unreadable::Word(length.to_string())));
+                    }
+                    for _ in 0..length as u64 {
+                        values.value(item).map_err(fail)?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    };
+    for element in before {
+        for index in 0..element.count {
+            read_one(element, index, &mut |_, _| {})?;
+        }
+    }
+    for index in 0..vertex.count {
+        let mut fields = DEFAULTS;
+        read_one(vertex, index, &mut |property, value| {
+            if let Some(field) = property.field {
+                fields[field as usize] = value;
+            }
+        })?;
+        spheres.push(sphere(&fields, vertex, index, reading)?);
+    }
+    Ok(())
+}
+
+/// The sphere of one vertex's fields, each checked as `[[spheres]]` checks it.
+fn sphere(
+    fields: &[f64; 9],
+    vertex: &Element,
+    index: u64,
+    reading: &Reading,
+) -> Result<Sphere, SceneError> {
+    let checked = |field: Field, rule: Option<&Rule>| {
+        let value = fields[field as usize];
+        let number = value as f32;
+        let failed = if !number.is_finite() {
+            Some(FINITE)
+        } else {
+            rule.filter(|rule| !(rule.allows)(number))
+                .map(|rule| rule.text)
+        };
+        match failed {
+            None => Ok(number),
+            Some(text) => {
+                let (_, name) = FIELDS[field as usize];
+                let scalar = vertex
+                    .properties
+                    .iter()
+                    .find(|p| p.field == Some(field))
+                    .map(|p| match p.kind {
+                        Kind::Scalar(scalar) | Kind::List(_, scalar) => scalar,
+                    });
+                let shown = scalar.map_or_else(|| value.to_string(), |scalar| scalar.show(value));
+                Err(reading.error(None, format!("vertex {index}: {name} {text}, got {shown}")))
+            }
+        }
+    };
+    let center = Vec3::new(
+        checked(Field::X, None)?,
+        checked(Field::Y, None)?,
+        checked(Field::Z, None)?,
+    );
+    let radius = checked(Field::Radius, Some(&RADIUS))?;
+    let color = Vec3::new(
+        checked(Field::Red, Some(&CHANNEL))?,
+        checked(Field::Green, Some(&CHANNEL))?,
+        checked(Field::Blue, Some(&CHANNEL))?,
+    );
+    let specular = checked(Field::Specular, Some(&SPECULAR))?;
+    let reflective = checked(Field::Reflective, Some(&REFLECTIVE))?;
+    Ok(Sphere {
+        center,
+        radius,
+        color,
+        specular: (specular != -1.0).then_some(specular),
+        reflective,
+    })
+}
+
+/// Writes `spheres` as a binary little-endian PLY file, with every property SCENES.md defines:
+/// colours as `uchar` when they are all whole numbers (what the generators make), else `float`.
+/// The reader gives back exactly these spheres.
+pub fn write_spheres(spheres: &[Sphere], out: &mut impl std::io::Write) -> std::io::Result<()> {
+    let whole = spheres
+        .iter()
+        .all(|s| s.color.to_array().iter().all(|c| c.fract() == 0.0));
+    let color_type = if whole { "uchar" } else { "float" };
+    write!(
+        out,
+        "ply\nformat binary_little_endian 1.0\ncomment spheres for raypack ([[sphere_files]] in SCENES.md)\n\
+         element vertex {}\nproperty float x\nproperty float y\nproperty float z\nproperty float radius\n\
+         property {color_type} red\nproperty {color_type} green\nproperty {color_type} blue\n\
+         property float specular\nproperty float reflective\nend_header\n",
+        spheres.len()
+    )?;
+    let mut record = Vec::with_capacity(36);
+    for sphere in spheres {
+        record.clear();
+        for value in [
+            sphere.center.x,
+            sphere.center.y,
+            sphere.center.z,
+            sphere.radius,
+        ] {
+            record.extend_from_slice(&value.to_le_bytes());
+        }
+        for channel in sphere.color.to_array() {
+            if whole {
+                record.push(channel as u8);
+            } else {
+                record.extend_from_slice(&channel.to_le_bytes());
+            }
+        }
+        for value in [sphere.specular.unwrap_or(-1.0), sphere.reflective] {
+            record.extend_from_slice(&value.to_le_bytes());
+        }
+        out.write_all(&record)?;
+    }
+    Ok(())
+}
