@@ -6,7 +6,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use cli::{bench::BenchArgs, check::CheckArgs, diff::DiffArgs, render::RenderArgs};
+use cli::{
+    bench::BenchArgs, check::CheckArgs, diff::DiffArgs, generate::GenerateArgs, render::RenderArgs,
+};
 
 const EXIT_CODES: &str = "Exit codes: 0 success, 1 failure (I/O, or `diff` over its limits), \
 2 usage error, 3 invalid scene (nothing is traced or written; with --keep-going, the other \
@@ -40,6 +42,10 @@ enum Command {
     /// kind, or sweeps over sphere count, image size or depth.
     #[command(after_help = EXIT_CODES)]
     Bench(BenchArgs),
+    /// Write a seeded benchmark scene (the generators of the bench sweeps) as a scene file,
+    /// with its spheres inline or in a PLY sphere file.
+    #[command(after_help = EXIT_CODES)]
+    Generate(GenerateArgs),
 }
 
 /// A failure and the exit code it maps to.
@@ -89,6 +95,7 @@ fn main() -> ExitCode {
         Command::Check(args) => cli::check::run(&args),
         Command::Diff(args) => cli::diff::run(&args),
         Command::Bench(args) => cli::bench::run(args),
+        Command::Generate(args) => cli::generate::run(&args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,8 +1,9 @@
-//! `raypack check`: validate scene files without rendering them.
+//! `raypack check`: validate scene files without rendering them, and say what they hold.
 
 use std::path::PathBuf;
+use std::time::Instant;
 
-use raypack::scene;
+use raypack::scene::{self, Loaded};
 
 use crate::Failure;
 
@@ -17,14 +18,13 @@ pub fn run(args: &CheckArgs) -> Result<(), Failure> {
     let scenes = &args.scenes;
     let mut invalid = Vec::new();
     for path in scenes {
-        match scene::load_scene(path) {
-            Ok(scene) => eprintln!(
-                "{}: ok ({}x{}, {} spheres, {} lights)",
+        let start = Instant::now();
+        match scene::load(path) {
+            Ok(loaded) => eprintln!(
+                "{}: ok: {}; loaded in {:.3} s",
                 path.display(),
-                scene.render.width,
-                scene.render.height,
-                scene.spheres.len(),
-                scene.lights.len()
+                contents(&loaded),
+                start.elapsed().as_secs_f64()
             ),
             Err(error) => {
                 eprintln!("raypack: {error}");
@@ -40,5 +40,38 @@ pub fn run(args: &CheckArgs) -> Result<(), Failure> {
             error: anyhow::anyhow!("{count} of {} scenes are invalid", scenes.len()),
         }),
         None => Ok(()),
+    }
+}
+
+/// `1920x1080, 1000001 spheres (1 in scene.toml, 1000000 in field.ply), 3 lights, 64 frames`.
+fn contents(loaded: &Loaded) -> String {
+    let scene = loaded.animation.scene();
+    let mut text = format!(
+        "{}x{}, {}",
+        scene.render.width,
+        scene.render.height,
+        counted(scene.spheres.len(), "sphere")
+    );
+    // Where they come from, when a sphere file gave any of them.
+    if let [_, _, ..] = loaded.sources.as_slice() {
+        let from: Vec<String> = loaded
+            .sources
+            .iter()
+            .map(|source| format!("{} in {}", source.spheres, source.file))
+            .collect();
+        text += &format!(" ({})", from.join(", "));
+    }
+    text += &format!(
+        ", {}, {}",
+        counted(scene.lights.len(), "light"),
+        counted(loaded.animation.frames() as usize, "frame")
+    );
+    text
+}
+
+fn counted(count: usize, thing: &str) -> String {
+    match count {
+        1 => format!("1 {thing}"),
+        _ => format!("{count} {thing}s"),
     }
 }

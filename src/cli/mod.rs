@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod check;
 pub mod diff;
+pub mod generate;
 pub mod render;
 
 use std::path::Path;
@@ -43,6 +44,17 @@ impl OverrideArgs {
             overrides.validate(scene).map_err(usage)?;
         }
         Ok(overrides)
+    }
+}
+
+impl OverrideArgs {
+    /// The width, height and depth given, with `defaults` for those that are not, checked
+    /// together (for a scene that is made rather than loaded).
+    pub fn resolve(&self, defaults: (u32, u32, u32)) -> Result<(u32, u32, u32), Failure> {
+        let width = self.width.unwrap_or(defaults.0);
+        let height = self.height.unwrap_or(defaults.1);
+        scene::check_size(width, height).map_err(usage)?;
+        Ok((width, height, self.depth.unwrap_or(defaults.2)))
     }
 }
 

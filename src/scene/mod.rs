@@ -10,6 +10,7 @@ mod camera;
 pub mod load;
 pub mod ply;
 pub mod random;
+pub mod write;
 
 pub use animation::{Animation, MAX_FRAMES};
 pub use camera::{Camera, Viewport};
@@ -23,9 +24,17 @@ use glam::Vec3;
 /// dozen bounces a mirror adds less than one 8-bit level, and the cap keeps the recursive
 /// scalar reference far from the stack limit.
 pub const MAX_RECURSION_DEPTH: u32 = 64;
-/// The most spheres a scene may hold. Every ray is tested against every sphere, so past this a
-/// frame takes hours; and the packet backend carries sphere indices in f32 lanes, exact to 2^24.
-pub const MAX_SPHERES: usize = 1 << 20;
+/// The most spheres a scene may hold: 10^8, a bound set by memory. Sphere ids are `u32`
+/// (`u32::MAX` meaning none), so the ids alone would allow 4e9; but each sphere costs 40 bytes
+/// in the scene model, about 40 in the bounding volume hierarchy and 56 in the packet backend's
+/// structure-of-arrays copy, 136 bytes in all, plus 40 for the per-frame copy of an animation:
+/// 10^8 spheres take about 18 GB, which a 24 GB machine still holds beside a 1080p
+/// framebuffer. Scenes that large come from sphere files (PLY); as TOML they would be over
+/// 10 GB of text.
+pub const MAX_SPHERES: usize = 100_000_000;
+/// What a sphere costs in the scene model: the budget is 64 bytes.
+const _: () = assert!(std::mem::size_of::<Sphere>() <= 40);
+
 /// The largest width or height.
 pub const MAX_SIDE: u32 = 32_768;
 /// The largest pixel count: 2^28 pixels, a 3 GiB f32 framebuffer.

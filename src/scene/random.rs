@@ -83,6 +83,35 @@ pub fn random_scene(seed: u64, spheres: usize, width: u32, height: u32, depth: u
     )
 }
 
+/// The layouts of seeded scenes, by the names `raypack generate` takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// [`random_scene`], what the benchmark sweeps over sphere counts use.
+    Random,
+    /// [`field_scene`].
+    Field,
+}
+
+impl Layout {
+    pub const ALL: [Layout; 2] = [Layout::Random, Layout::Field];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Layout::Random => "random",
+            Layout::Field => "field",
+        }
+    }
+
+    /// The scene of this layout for a seed, a sphere count (the floor included) and a size.
+    pub fn scene(self, seed: u64, spheres: usize, width: u32, height: u32, depth: u32) -> Scene {
+        let layout = match self {
+            Layout::Random => random_scene,
+            Layout::Field => field_scene,
+        };
+        layout(seed, spheres, width, height, depth)
+    }
+}
+
 /// Sphere centres per square unit of a field: the square's side is `2 sqrt(n)` for `n` spheres.
 const FIELD_DENSITY: f32 = 0.25;
 /// How far the field's camera looks down, in degrees (the viewport spans about 53 degrees

@@ -1,0 +1,178 @@
+//! `raypack generate`: seeded benchmark scenes written as scene files, from the generators the
+//! benchmark sweeps use (`scene::random`).
+
+use std::io::{BufWriter, Write};
+use std::path::{Component, Path, PathBuf};
+
+use clap::ValueEnum;
+
+use raypack::scene::{self, random::Layout, write, Scene};
+
+use super::OverrideArgs;
+use crate::Failure;
+
+#[derive(clap::Args)]
+pub struct GenerateArgs {
+    /// The layout: `field` (spheres of one size on the floor over a square that grows with
+    /// their number, seen from above) or `random` (the scenes of `bench --sweep spheres=`).
+    #[arg(value_enum)]
+    layout: LayoutArg,
+    /// Spheres in all, the floor included.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=scene::MAX_SPHERES as u64))]
+    spheres: u64,
+    /// The seed of the generator: the same arguments give the same bytes.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The scene file to write (TOML).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Write the spheres to this PLY file (binary), which the scene file names in
+    /// `[[sphere_files]]`, instead of into the scene file.
+    #[arg(long)]
+    ply: Option<PathBuf>,
+    /// Image size and reflection depth of the scene; default 1920x1080, depth 3.
+    #[command(flatten)]
+    size: OverrideArgs,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum LayoutArg {
+    Field,
+    Random,
+}
+
+impl From<LayoutArg> for Layout {
+    fn from(layout: LayoutArg) -> Layout {
+        match layout {
+            LayoutArg::Field => Layout::Field,
+            LayoutArg::Random => Layout::Random,
+        }
+    }
+}
+
+pub fn run(args: &GenerateArgs) -> Result<(), Failure> {
+    let layout = Layout::from(args.layout);
+    let (width, height, depth) = args.size.resolve((1920, 1080, 3))?;
+    let spheres = args.spheres as usize;
+    let scene = layout.scene(args.seed, spheres, width, height, depth);
+    let mut command = format!(
+        "raypack generate {} --spheres {spheres} --seed {} --width {width} --height {height} --depth {depth}",
+        layout.name(),
+        args.seed
+    );
+    // The sphere file as the scene file names it: relative to the scene file's folder.
+    let sphere_file = args.ply.as_ref().map(|ply| {
+        let named = relative(folder(&args.output), ply);
+        command += &format!(" --ply {}", named.display());
+        named.display().to_string()
+    });
+    let text = write::to_toml(&scene, &command, sphere_file.as_deref());
+    // Both files are complete before either is renamed into place.
+    let ply = match &args.ply {
+        Some(path) => Some((
+            written(path, |out| scene::ply::write_spheres(&scene.spheres, out))?,
+            path,
+        )),
+        None => None,
+    };
+    let toml = written(&args.output, |out| out.write_all(text.as_bytes()))?;
+    for (file, path) in ply.into_iter().chain([(toml, &args.output)]) {
+        file.persist(path)
+            .map_err(|e| anyhow::anyhow!("{}: cannot write: {}", path.display(), e.error))?;
+    }
+    eprintln!("{}", summary(&scene, &args.output, args.ply.as_deref()));
+    Ok(())
+}
+
+fn summary(scene: &Scene, output: &Path, ply: Option<&Path>) -> String {
+    let spheres = scene.spheres.len();
+    match ply {
+        Some(ply) => format!(
+            "{}: {spheres} spheres in {}",
+            output.display(),
+            ply.display()
+        ),
+        None => format!("{}: {spheres} spheres", output.display()),
+    }
+}
+
+/// The folder of `path`, `.` for a bare file name.
+fn folder(path: &Path) -> &Path {
+    match path.parent() {
+        Some(parent) if !parent.as_os_str().is_empty() => parent,
+        _ => Path::new("."),
+    }
+}
+
+/// A temporary file beside `path` holding what `write` wrote, to be renamed into place.
+fn written(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<&std::fs::File>) -> std::io::Result<()>,
+) -> Result<tempfile::NamedTempFile, Failure> {
+    let failed = |e: std::io::Error| anyhow::anyhow!("{}: cannot write: {e}", path.display());
+    let dir = folder(path);
+    if !dir.is_dir() {
+        return Err(anyhow::anyhow!("the output folder {} does not exist", dir.display()).into());
+    }
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".raypack-").suffix(".partial");
+    // Readable by others as the umask allows, like any file a tool creates.
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+    let file = builder.tempfile_in(dir).map_err(failed)?;
+    let mut out = BufWriter::with_capacity(1 << 20, file.as_file());
+    write(&mut out).and_then(|()| out.flush()).map_err(failed)?;
+    drop(out);
+    Ok(file)
+}
+
+/// `target` relative to the folder `base`, lexically (neither needs to exist).
+fn relative(base: &Path, target: &Path) -> PathBuf {
+    let absolute = |path: &Path| std::path::absolute(path).unwrap_or_else(|_| path.to_owned());
+    let (base, target) = (absolute(base), absolute(target));
+    fn normal(path: &Path) -> Vec<Component<'_>> {
+        let mut parts = Vec::new();
+        for part in path.components() {
+            match part {
+                Component::ParentDir => {
+                    parts.pop();
+                }
+                Component::CurDir => {}
+                part => parts.push(part),
+            }
+        }
+        parts
+    }
+    let (base, target) = (normal(&base), normal(&target));
+    let shared = base.iter().zip(&target).take_while(|(a, b)| a == b).count();
+    let mut path = PathBuf::new();
+    for _ in shared..base.len() {
+        path.push("..");
+    }
+    for part in &target[shared..] {
+        path.push(part);
+    }
+    path
+}
+
+#[cfg(test)]
+mod tests {
+    use super::relative;
+    use std::path::Path;
+
+    #[test]
+    fn relative_paths_climb_out_of_the_base() {
+        assert_eq!(
+            relative(Path::new("a/b"), Path::new("a/b/c.ply")),
+            Path::new("c.ply")
+        );
+        assert_eq!(
+            relative(Path::new("a/b"), Path::new("a/d/c.ply")),
+            Path::new("../d/c.ply")
+        );
+        assert_eq!(
+            relative(Path::new("."), Path::new("./x/../c.ply")),
+            Path::new("c.ply")
+        );
+    }
+}
