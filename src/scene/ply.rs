@@ -92,7 +92,10 @@ impl Scalar {
     /// `value` as the file wrote it, for messages: integers without a fraction, a float with
     /// the digits of its own precision.
     fn show(self, value: f64) -> String {
+        // Exponents for the very large and the very small, rather than hundreds of digits.
+        let huge = value.is_finite() && value != 0.0 && !(1e-6..1e16).contains(&value.abs());
         match self {
+            Scalar::Float | Scalar::Double if huge => format!("{value:e}"),
             Scalar::Float => (value as f32).to_string(),
             Scalar::Double => value.to_string(),
             _ => (value as i64).to_string(),
