@@ -24,14 +24,15 @@ use glam::Vec3;
 /// dozen bounces a mirror adds less than one 8-bit level, and the cap keeps the recursive
 /// scalar reference far from the stack limit.
 pub const MAX_RECURSION_DEPTH: u32 = 64;
-/// The most spheres a scene may hold: 10^8, a bound set by memory. Sphere ids are `u32`
-/// (`u32::MAX` meaning none), so the ids alone would allow 4e9; but each sphere costs 40 bytes
-/// in the scene model, about 40 in the bounding volume hierarchy and 56 in the packet backend's
-/// structure-of-arrays copy, 136 bytes in all, plus 40 for the per-frame copy of an animation:
-/// 10^8 spheres take about 18 GB, which a 24 GB machine still holds beside a 1080p
-/// framebuffer. Scenes that large come from sphere files (PLY); as TOML they would be over
-/// 10 GB of text.
-pub const MAX_SPHERES: usize = 100_000_000;
+/// The most spheres a scene may hold: 5 * 10^7, a bound set by memory. Sphere ids are `u32`
+/// (`u32::MAX` meaning none), so the ids alone would allow 4e9; but a sphere costs 40 bytes in
+/// the scene model, 40 more in the per-frame copy a render takes, 56 in the packet backend's
+/// structure-of-arrays copy and about 40 in the bounding volume hierarchy. Measured, a render
+/// of 10^7 spheres peaks at 1.64 GB without the hierarchy, 164 bytes a sphere, so about 204
+/// with it: 10 GB at the cap, which leaves a 24 GB machine room for the largest framebuffer
+/// (3 GiB) and a second scene of a batch being prepared. Scenes that large come from sphere
+/// files (PLY); as TOML they would be 6 GB of text.
+pub const MAX_SPHERES: usize = 50_000_000;
 /// What a sphere costs in the scene model: the budget is 64 bytes.
 const _: () = assert!(std::mem::size_of::<Sphere>() <= 40);
 
