@@ -111,10 +111,10 @@ pub fn parse_animation(source: &str, file: &str) -> Result<Animation, SceneError
 /// Parses and validates scene text; `file` names it in messages, and its folder is where the
 /// paths of `[[sphere_files]]` start.
 ///
-/// Two passes: the fast one ([`fast`]) reads the common shape of scene files with no span
+/// Two passes: the fast one reads the common shape of scene files with no span
 /// kept, checking each sphere as soon as it is read; anything it does not know for sure is
 /// handed to the located pass, serde over the toml crate's spanned document, which says where
-/// each mistake is. Both apply the same [`Checker`], so a file means the same either way.
+/// each mistake is. Both apply the same checks, so a file means the same either way.
 pub fn parse(source: &str, file: &str) -> Result<Loaded, SceneError> {
     let checker = Checker {
         source,

@@ -1,6 +1,6 @@
 //! The one scene model, shared by both backends: plain data, already validated.
 //!
-//! A [`Scene`] is built by the TOML loader ([`load`]), by the built-in book scene
+//! A [`Scene`] is built by the TOML loader ([`mod@load`]), by the built-in book scene
 //! ([`book::reflections`]) or by code (tests, benchmarks). The backends never see TOML,
 //! and this module knows neither backend.
 

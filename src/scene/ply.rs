@@ -3,7 +3,7 @@
 //! The header is read line by line; then the data is streamed through a buffer, value by value,
 //! into the scene's `Vec<Sphere>`, with no per-vertex maps or strings. The vertex count is checked
 //! against the file's size and the scene's sphere cap before anything is allocated for it, and
-//! every value against the same rules as `[[spheres]]` ([`super::load`]), so that a bad file is
+//! every value against the same rules as `[[spheres]]` ([`mod@super::load`]), so that a bad file is
 //! refused naming the file, the vertex and the property.
 //!
 //! Elements before `vertex` are read past (their lists included); what follows the vertices is
