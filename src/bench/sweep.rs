@@ -7,7 +7,7 @@
 //! depth=0..5              reflection depths; `a..b` is inclusive, lists work too
 //! ```
 
-use crate::scene::random::{field_scene, random_scene};
+pub use crate::scene::random::Layout;
 use crate::scene::{self, RenderOverrides, Scene};
 
 /// The most values one sweep may have: each is a full comparison of both backends.
@@ -15,35 +15,6 @@ pub const MAX_POINTS: usize = 64;
 /// The most spheres a sweep scene may have: 10^7 take about 400 MB, and their BVH a few seconds
 /// to build. (The plain loop is long over its frame budget well before: `--max-frame-seconds`.)
 pub const MAX_SPHERES: usize = 10_000_000;
-
-/// How the spheres of a sphere sweep's scenes are laid out.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Layout {
-    /// [`random_scene`]: the book's view, spheres shrinking as their number grows.
-    Random,
-    /// [`field_scene`]: spheres of a fixed size over a floor growing with their number, seen
-    /// from above; the layout for big scenes.
-    Field,
-}
-
-impl Layout {
-    pub const ALL: [Layout; 2] = [Layout::Random, Layout::Field];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Layout::Random => "random",
-            Layout::Field => "field",
-        }
-    }
-
-    /// The generator of this layout: `(seed, spheres, width, height, depth)` to a scene.
-    pub fn generator(self) -> fn(u64, usize, u32, u32, u32) -> Scene {
-        match self {
-            Layout::Random => random_scene,
-            Layout::Field => field_scene,
-        }
-    }
-}
 
 /// The scene parameter a sweep varies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -97,7 +68,7 @@ impl Value {
     pub fn scene(&self, base: &Scene, seed: u64, layout: Layout) -> Scene {
         let render = &base.render;
         match *self {
-            Value::Spheres(count) => layout.generator()(
+            Value::Spheres(count) => layout.scene(
                 seed,
                 count,
                 render.width,
@@ -311,6 +282,7 @@ fn parse_size(item: &str) -> Result<Value, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::random::{field_scene, random_scene};
 
     fn error(spec: &str) -> String {
         parse(spec).expect_err(spec)

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use raypack::bench::{self, progress::Progress, sweep};
 
+use super::generate::LayoutArg;
 use super::{built_in, check_output_folder, load_file, stop_on_signals, OverrideArgs};
 use crate::{usage, Failure};
 
@@ -55,23 +56,6 @@ pub struct BenchArgs {
     /// Write each sweep's plot as SVG to FILE (several sweeps: FILE-spheres.svg, ...).
     #[arg(long, value_name = "FILE")]
     plot: Option<PathBuf>,
-}
-
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum LayoutArg {
-    /// Spheres in the book's view, smaller as they are more.
-    Random,
-    /// Spheres of a fixed size over a floor growing with their number, seen from above.
-    Field,
-}
-
-impl From<LayoutArg> for sweep::Layout {
-    fn from(arg: LayoutArg) -> sweep::Layout {
-        match arg {
-            LayoutArg::Random => sweep::Layout::Random,
-            LayoutArg::Field => sweep::Layout::Field,
-        }
-    }
 }
 
 fn positive_seconds(text: &str) -> Result<f64, String> {

@@ -1,6 +1,6 @@
 //! The one scene model, shared by both backends: plain data, already validated.
 //!
-//! A [`Scene`] is built by the TOML loader ([`load`]), by the built-in book scene
+//! A [`Scene`] is built by the TOML loader ([`mod@load`]), by the built-in book scene
 //! ([`book::reflections`]) or by code (tests, benchmarks). The backends never see TOML,
 //! and this module knows neither backend.
 
@@ -8,11 +8,15 @@ pub mod animation;
 pub mod book;
 mod camera;
 pub mod load;
+pub mod ply;
 pub mod random;
+pub mod write;
 
 pub use animation::{Animation, MAX_FRAMES};
 pub use camera::{Camera, Viewport};
-pub use load::{load_animation, load_scene, parse_animation, parse_scene};
+pub use load::{
+    load, load_animation, load_scene, parse_animation, parse_scene, Loaded, SphereSource,
+};
 
 use glam::Vec3;
 
@@ -20,9 +24,18 @@ use glam::Vec3;
 /// dozen bounces a mirror adds less than one 8-bit level, and the cap keeps the recursive
 /// scalar reference far from the stack limit.
 pub const MAX_RECURSION_DEPTH: u32 = 64;
-/// The most spheres a scene may hold. Every ray is tested against every sphere, so past this a
-/// frame takes hours; and the packet backend carries sphere indices in f32 lanes, exact to 2^24.
-pub const MAX_SPHERES: usize = 1 << 20;
+/// The most spheres a scene may hold: 5 * 10^7, a bound set by memory. Sphere ids are `u32`
+/// (`u32::MAX` meaning none), so the ids alone would allow 4e9; but a sphere costs 40 bytes in
+/// the scene model, 40 more in the per-frame copy a render takes, 56 in the packet backend's
+/// structure-of-arrays copy and about 40 in the bounding volume hierarchy. Measured, a render
+/// of 10^7 spheres peaks at 1.64 GB without the hierarchy, 164 bytes a sphere, so about 204
+/// with it: 10 GB at the cap, which leaves a 24 GB machine room for the largest framebuffer
+/// (3 GiB) and a second scene of a batch being prepared. Scenes that large come from sphere
+/// files (PLY); as TOML they would be 6 GB of text.
+pub const MAX_SPHERES: usize = 50_000_000;
+/// What a sphere costs in the scene model: the budget is 64 bytes.
+const _: () = assert!(std::mem::size_of::<Sphere>() <= 40);
+
 /// The largest width or height.
 pub const MAX_SIDE: u32 = 32_768;
 /// The largest pixel count: 2^28 pixels, a 3 GiB f32 framebuffer.
