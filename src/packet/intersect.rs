@@ -41,7 +41,7 @@ pub fn intersect_ray_sphere8(
     } else if ray.from_camera {
         F32x8::splat(sphere.camera_offset)
     } else {
-        offset_c8(ray.origin, sphere.center_f64, sphere.radius_squared_f64)
+        offset_c8(ray.origin, sphere.center, sphere.radius)
     };
     // On the sphere the roots are 0 and -2b'/a. Selecting the numerators first gives the
     // scalar quotients with one division instead of two. (0 / q is 0 or NaN, and either is

@@ -8,7 +8,7 @@
 //! order that a packet gathers with 8 loads and one transpose into structure-of-arrays lanes
 //! ([`Material8`]).
 
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 
 use super::lanes::{F32x8, F64x8, Vec3x8, LANES};
 use crate::scene::{Scene, Sphere};
@@ -21,20 +21,23 @@ pub struct Spheres8 {
     pub materials: Vec<[f32; LANES]>,
 }
 
-/// What the intersection broadcasts of one sphere.
+/// What the intersection broadcasts of one sphere: 32 bytes, so that a leaf's spheres share
+/// cache lines (the f64 centre and `r^2` of the offset are exact conversions of these, made
+/// where they are needed).
 #[derive(Debug, Clone, Copy)]
+#[repr(C, align(32))]
 pub struct SphereConstants {
+    pub center: Vec3,
     /// The sphere's index in the scene.
     pub id: u32,
-    pub center: Vec3,
+    pub radius: f32,
     /// `r^2`, rounded to f32 as the scalar code computes it.
     pub radius_squared: f32,
-    /// The centre and `r^2` in f64, for the offset `|O - C|^2 - r^2`.
-    pub center_f64: DVec3,
-    pub radius_squared_f64: f64,
     /// The offset of the camera position: the same for every primary ray of the frame.
     pub camera_offset: f32,
 }
+
+const _: () = assert!(std::mem::size_of::<SphereConstants>() == 32);
 
 /// The shading attributes of the spheres a packet's lanes hit.
 #[derive(Debug, Clone, Copy)]
@@ -85,15 +88,12 @@ impl Spheres8 {
             .iter()
             .map(|&id| {
                 let sphere = &scene.spheres[id as usize];
-                let center_f64 = sphere.center.as_dvec3();
-                let radius_squared_f64 = f64::from(sphere.radius) * f64::from(sphere.radius);
                 SphereConstants {
-                    id,
                     center: sphere.center,
+                    id,
+                    radius: sphere.radius,
                     radius_squared: sphere.radius * sphere.radius,
-                    center_f64,
-                    radius_squared_f64,
-                    camera_offset: offset_c8(camera, center_f64, radius_squared_f64).to_array()[0],
+                    camera_offset: offset_c8(camera, sphere.center, sphere.radius).to_array()[0],
                 }
             })
             .collect();
@@ -115,10 +115,12 @@ impl Spheres8 {
 /// `|O - C|^2 - r^2` for 8 origins, in f64 like the scalar `offset_c`: the difference and
 /// squares are exact there, so only the sum rounds, in the same order.
 #[inline]
-pub fn offset_c8(origin: Vec3x8, center: DVec3, radius_squared: f64) -> F32x8 {
+pub fn offset_c8(origin: Vec3x8, center: Vec3, radius: f32) -> F32x8 {
     use super::lanes::{narrow, widen};
+    let center = center.as_dvec3();
+    let radius = f64::from(radius);
     let dx = widen(origin.x) - F64x8::splat(center.x);
     let dy = widen(origin.y) - F64x8::splat(center.y);
     let dz = widen(origin.z) - F64x8::splat(center.z);
-    narrow((dx * dx) + (dy * dy) + (dz * dz) - F64x8::splat(radius_squared))
+    narrow((dx * dx) + (dy * dy) + (dz * dz) - F64x8::splat(radius * radius))
 }
