@@ -1,5 +1,7 @@
 //! The f32 framebuffer, its 8-bit image, atomic PNG/PPM output, and image comparison.
 
+pub mod partial;
+
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
@@ -87,19 +89,17 @@ impl Format {
 
 /// Writes `image` to `path` in the format its extension names. The bytes go to a temporary file
 /// in the same folder that is renamed into place only when complete, so a failed or interrupted
-/// write never leaves a partial image, nor clobbers an earlier one.
+/// write never leaves a partial image, nor clobbers an earlier one. The image is created with
+/// mode 0666 less the umask, like any file a program creates, so that others sharing a
+/// volume can read it (whatever the mode of a file it replaces).
 pub fn write_image(image: &RgbImage, path: &Path) -> Result<()> {
     let format = Format::from_path(path)?;
     let folder = match path.parent() {
         Some(parent) if !parent.as_os_str().is_empty() => parent,
         _ => Path::new("."),
     };
-    let temporary = tempfile::Builder::new()
-        .prefix(".raypack-")
-        .suffix(".partial")
-        .tempfile_in(folder)
-        .map_err(|e| Error::io(folder, e))?;
-    let mut writer = BufWriter::new(temporary.as_file());
+    let temporary = partial::Partial::create_in(folder).map_err(|e| Error::io(folder, e))?;
+    let mut writer = BufWriter::new(temporary.file());
     let (width, height) = image.dimensions();
     let encoded = match format {
         Format::Png => image::codecs::png::PngEncoder::new(&mut writer).write_image(
@@ -125,10 +125,7 @@ pub fn write_image(image: &RgbImage, path: &Path) -> Result<()> {
     })?;
     writer.flush().map_err(|e| Error::io(path, e))?;
     drop(writer);
-    temporary
-        .persist(path)
-        .map_err(|e| Error::io(path, e.error))?;
-    Ok(())
+    temporary.persist(path).map_err(|e| Error::io(path, e))
 }
 
 /// Reads a PNG or PPM image as 8-bit RGB.

@@ -1,7 +1,12 @@
 //! Stopping long work cleanly on SIGINT or SIGTERM.
 
+use std::io::Write;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
+
+use signal_hook::consts::{SIGINT, SIGTERM};
+
+use crate::film::partial;
 
 /// A request to stop, shared with the signal handlers. Long work checks it between units (an
 /// image of a batch, a run of a benchmark), finishes the unit under way and stops.
@@ -13,22 +18,48 @@ pub struct Stop {
 
 impl Stop {
     /// A stop that SIGINT or SIGTERM requests. A second signal ends the process at once (exit
-    /// status 128 + the signal number), for work whose current unit takes too long.
+    /// status 128 + the signal number), for work whose current unit takes too long; the
+    /// temporary files of images being written are removed first.
     pub fn on_signals() -> std::io::Result<Stop> {
-        use signal_hook::consts::{SIGINT, SIGTERM};
+        Stop::listen(false)
+    }
+
+    /// Ends the process at the first SIGINT or SIGTERM (exit status 128 + the signal number),
+    /// removing the temporary files of images being written: for a single image, which an
+    /// interruption should not wait for.
+    pub fn exit_on_signals() -> std::io::Result<Stop> {
+        Stop::listen(true)
+    }
+
+    fn listen(exit_at_first: bool) -> std::io::Result<Stop> {
         let stop = Stop::default();
-        for signal in [SIGINT, SIGTERM] {
-            // The order matters: the shutdown checks the flag before this signal sets it.
-            signal_hook::flag::register_conditional_shutdown(
-                signal,
-                128 + signal,
-                Arc::clone(&stop.requested),
-            )?;
-            // And the number is stored before the flag, so a raised flag always has one.
-            let number = usize::try_from(signal).unwrap_or_default();
-            signal_hook::flag::register_usize(signal, Arc::clone(&stop.signal), number)?;
-            signal_hook::flag::register(signal, Arc::clone(&stop.requested))?;
-        }
+        let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])?;
+        let handle = stop.clone();
+        // The signals are handled on a thread of their own, where removing files is safe.
+        std::thread::Builder::new()
+            .name("raypack-signals".to_owned())
+            .spawn(move || {
+                for signal in signals.forever() {
+                    let first = !handle.requested.load(Ordering::SeqCst);
+                    if exit_at_first || !first {
+                        let name = if signal == SIGTERM {
+                            "SIGTERM"
+                        } else {
+                            "SIGINT"
+                        };
+                        // Nothing to do if stderr is closed; the exit status says it too.
+                        let _ = writeln!(
+                            std::io::stderr(),
+                            "raypack: stopped by {name}; images under way were not written"
+                        );
+                        partial::remove_all_and_exit(128 + signal);
+                    }
+                    // The number is stored before the flag, so a raised flag always has one.
+                    let number = usize::try_from(signal).unwrap_or_default();
+                    handle.signal.store(number, Ordering::SeqCst);
+                    handle.requested.store(true, Ordering::SeqCst);
+                }
+            })?;
         Ok(stop)
     }
 
@@ -39,9 +70,9 @@ impl Stop {
 
     /// The signal number that asked to stop, if any.
     pub fn requested(&self) -> Option<i32> {
-        let signal = self.signal.load(Ordering::Relaxed);
+        let signal = self.signal.load(Ordering::SeqCst);
         self.requested
-            .load(Ordering::Relaxed)
+            .load(Ordering::SeqCst)
             .then(|| i32::try_from(signal).unwrap_or_default())
     }
 }

@@ -78,5 +78,14 @@ pub fn check_output_folder(folder: &Path) -> Result<(), Failure> {
 
 /// A stop that SIGINT and SIGTERM request, for work that keeps what finished.
 pub fn stop_on_signals() -> Result<Stop, Failure> {
-    Stop::on_signals().map_err(|e| anyhow::anyhow!("cannot handle signals: {e}").into())
+    signal_failure(Stop::on_signals())
+}
+
+/// SIGINT and SIGTERM end the process at once (removing temporary files), for a single image.
+pub fn exit_on_signals() -> Result<Stop, Failure> {
+    signal_failure(Stop::exit_on_signals())
+}
+
+fn signal_failure(stop: std::io::Result<Stop>) -> Result<Stop, Failure> {
+    stop.map_err(|e| anyhow::anyhow!("cannot handle signals: {e}").into())
 }

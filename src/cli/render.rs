@@ -10,12 +10,14 @@ use std::time::Instant;
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use raypack::batch::{self, FrameSpec, Input, Job, OutputPattern, Rendered, Shard, Stop};
+use raypack::batch::{self, FrameSpec, Input, Job, OutputPattern, Rendered, Shard};
 use raypack::film;
 use raypack::render::{self, Backend, RenderStats};
 use raypack::scene::Scene;
 
-use super::{built_in, check_output_folder, load_file, stop_on_signals, OverrideArgs};
+use super::{
+    built_in, check_output_folder, exit_on_signals, load_file, stop_on_signals, OverrideArgs,
+};
 use crate::{usage, Failure};
 
 #[derive(clap::Args)]
@@ -136,16 +138,23 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
     let folders: BTreeSet<&Path> = jobs.iter().filter_map(|job| job.path.parent()).collect();
     for folder in folders {
         check_output_folder(folder)?;
+        let removed = film::partial::remove_dead(folder);
+        if removed > 0 {
+            eprintln!(
+                "raypack: removed {removed} temporary file{} that runs no longer running left in {}",
+                if removed == 1 { "" } else { "s" },
+                folder.display()
+            );
+        }
     }
     let settings = batch::Settings {
         backend: Backend::from(args.backend),
         overrides,
         keep_going: args.keep_going,
     };
-    // A single image keeps the default signal behaviour: it holds no temporary file while it
-    // traces, and Ctrl-C should not wait for a large image to finish.
+    // Ctrl-C should not wait for a single large image to finish: it ends the process at once.
     let stop = if single {
-        Stop::default()
+        exit_on_signals()?
     } else {
         stop_on_signals()?
     };

@@ -1,0 +1,190 @@
+//! Temporary image files: created beside their final name, renamed into place when complete,
+//! and never left behind, even by a stopping signal or a killed run.
+//!
+//! Each is named `.raypack-HOST-PID-N.partial`. The live ones of this process are listed, so
+//! that a signal that ends the process at once removes them first ([`remove_all_and_exit`]).
+//! A run that was killed outright (SIGKILL, a node that died) leaves its files, and the next
+//! run in the same folder removes those of processes of its host that no longer exist
+//! ([`remove_dead`]); the files of live runs, and those of other hosts sharing the volume, stay.
+
+use std::fs::{File, OpenOptions};
+use std::io;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, MutexGuard};
+
+const PREFIX: &str = ".raypack-";
+const SUFFIX: &str = ".partial";
+
+/// The temporary files this process is writing. The lock is held while a file is created and
+/// listed, and by a signal removing them all until the process has ended, so that no file is
+/// created unlisted or after the removal.
+static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn live() -> MutexGuard<'static, Vec<PathBuf>> {
+    LIVE.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// A temporary file being written; removed on drop unless [`persist`](Partial::persist)ed.
+pub struct Partial {
+    path: PathBuf,
+    file: File,
+    persisted: bool,
+}
+
+impl Partial {
+    /// A new temporary file in `folder`, created with mode 0666 less the umask.
+    pub fn create_in(folder: &Path) -> io::Result<Partial> {
+        static COUNTER: AtomicU64 = AtomicU64::new(0);
+        let mut live = live();
+        loop {
+            let number = COUNTER.fetch_add(1, Ordering::Relaxed);
+            let name = format!("{PREFIX}{}-{}-{number}{SUFFIX}", host(), std::process::id());
+            let path = folder.join(name);
+            let mut options = OpenOptions::new();
+            options.write(true).create_new(true);
+            #[cfg(unix)]
+            std::os::unix::fs::OpenOptionsExt::mode(&mut options, 0o666);
+            match options.open(&path) {
+                Ok(file) => {
+                    live.push(path.clone());
+                    return Ok(Partial {
+                        path,
+                        file,
+                        persisted: false,
+                    });
+                }
+                // Left by an earlier process of the same number; take the next name.
+                Err(error) if error.kind() == io::ErrorKind::AlreadyExists => continue,
+                Err(error) => return Err(error),
+            }
+        }
+    }
+
+    pub fn file(&self) -> &File {
+        &self.file
+    }
+
+    /// Renames the complete file to `path`, replacing what is there.
+    pub fn persist(mut self, path: &Path) -> io::Result<()> {
+        std::fs::rename(&self.path, path)?;
+        self.persisted = true;
+        Ok(())
+    }
+}
+
+impl Drop for Partial {
+    fn drop(&mut self) {
+        // Unlisted only once removed or renamed, so that a signal in between still finds it.
+        if !self.persisted {
+            let _ = std::fs::remove_file(&self.path);
+        }
+        live().retain(|listed| *listed != self.path);
+    }
+}
+
+/// Removes every temporary file this process is writing and ends it with exit code `code`,
+/// for a signal that must stop the process at once. No new temporary file is created meanwhile.
+pub fn remove_all_and_exit(code: i32) -> ! {
+    let live = live();
+    for path in live.iter() {
+        let _ = std::fs::remove_file(path);
+    }
+    std::process::exit(code)
+}
+
+/// Removes the temporary files in `folder` left by processes of this host that no longer run,
+/// and returns how many. Files of live processes and of other hosts are left alone; without
+/// `/proc` (to tell which processes run) nothing is removed.
+pub fn remove_dead(folder: &Path) -> usize {
+    if !Path::new("/proc/self").exists() {
+        return 0;
+    }
+    let folder = if folder.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        folder
+    };
+    let Ok(entries) = std::fs::read_dir(folder) else {
+        return 0;
+    };
+    let host = host();
+    let own = std::process::id();
+    entries
+        .filter_map(|entry| entry.ok())
+        .filter(|entry| {
+            let name = entry.file_name();
+            match owner(&name.to_string_lossy()) {
+                Some((file_host, pid)) => {
+                    file_host == host && pid != own && !Path::new(&format!("/proc/{pid}")).exists()
+                }
+                None => false,
+            }
+        })
+        .filter(|entry| std::fs::remove_file(entry.path()).is_ok())
+        .count()
+}
+
+/// The host and process id in a temporary file's name.
+fn owner(name: &str) -> Option<(&str, u32)> {
+    let middle = name.strip_prefix(PREFIX)?.strip_suffix(SUFFIX)?;
+    let mut parts = middle.rsplitn(3, '-');
+    let _number: u64 = parts.next()?.parse().ok()?;
+    let pid = parts.next()?.parse().ok()?;
+    Some((parts.next()?, pid))
+}
+
+/// This machine's name (each container its own), so that runs of several machines can share an
+/// output volume; a process id means something only on its own host.
+fn host() -> &'static str {
+    static HOST: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
+        std::fs::read_to_string("/proc/sys/kernel/hostname")
+            .ok()
+            .or_else(|| std::env::var("HOSTNAME").ok())
+            .map(|name| {
+                name.trim()
+                    .chars()
+                    .map(|c| {
+                        if c.is_ascii_alphanumeric() || c == '.' {
+                            c
+                        } else {
+                            '_'
+                        }
+                    })
+                    .collect::<String>()
+            })
+            .filter(|name| !name.is_empty())
+            .unwrap_or_else(|| "localhost".to_owned())
+    });
+    HOST.as_str()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_carry_host_and_process() {
+        assert_eq!(
+            owner(".raypack-node-07.cluster-4242-17.partial"),
+            Some(("node-07.cluster", 4242))
+        );
+        assert_eq!(owner(".raypack-abc123.partial"), None);
+        assert_eq!(owner("x.png"), None);
+    }
+
+    #[test]
+    fn a_dropped_partial_is_removed_and_a_persisted_one_renamed() {
+        let dir = tempfile::tempdir().unwrap();
+        let dropped = Partial::create_in(dir.path()).unwrap();
+        let name = dropped.path.clone();
+        assert!(name.exists() && live().contains(&name));
+        drop(dropped);
+        assert!(!name.exists() && !live().contains(&name));
+        let kept = Partial::create_in(dir.path()).unwrap();
+        let name = kept.path.clone();
+        kept.persist(&dir.path().join("x.png")).unwrap();
+        assert!(dir.path().join("x.png").exists());
+        assert!(!name.exists() && !live().contains(&name));
+    }
+}
