@@ -128,18 +128,29 @@ pub fn write_image(image: &RgbImage, path: &Path) -> Result<()> {
     temporary.persist(path).map_err(|e| Error::io(path, e))
 }
 
-/// Reads a PNG or PPM image as 8-bit RGB.
+/// Reads a PNG or PPM image as 8-bit RGB, up to the largest size raypack renders.
 pub fn read_image(path: &Path) -> Result<RgbImage> {
-    let image = image::ImageReader::open(path)
+    let mut reader = image::ImageReader::open(path)
         .map_err(|e| Error::io(path, e))?
         .with_guessed_format()
-        .map_err(|e| Error::io(path, e))?
-        .decode()
-        .map_err(|source| Error::Image {
-            path: path.to_owned(),
-            source,
-        })?;
+        .map_err(|e| Error::io(path, e))?;
+    reader.limits(decoder_limits());
+    let image = reader.decode().map_err(|source| Error::Image {
+        path: path.to_owned(),
+        source,
+    })?;
     Ok(image.to_rgb8())
+}
+
+/// What the decoder may allocate: any image up to the size raypack renders (the decoder's
+/// default, 512 MiB, is less than the 768 MiB of an RGB image at the pixel cap), and no more.
+fn decoder_limits() -> image::Limits {
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(crate::scene::MAX_SIDE);
+    limits.max_image_height = Some(crate::scene::MAX_SIDE);
+    // 4 bytes a pixel, so an RGBA image (of another program) at the cap decodes too.
+    limits.max_alloc = Some(crate::scene::MAX_PIXELS * 4);
+    limits
 }
 
 /// How two images of the same size differ.

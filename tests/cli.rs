@@ -243,3 +243,103 @@ fn help_documents_the_exit_codes() {
     let help = String::from_utf8_lossy(&out.stdout);
     assert!(help.contains("3 invalid scene"), "{help}");
 }
+
+/// Runs `raypack ARGS` with its stdout a pipe that is already closed, as `| head -1` leaves it.
+fn with_closed_stdout(args: &[&str], dir: &Path) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_raypack"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn a_closed_stdout_changes_neither_the_work_nor_the_exit_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let small = ["--width", "8", "--height", "6"];
+    let out = raypack(
+        &[&["render", "-o", "a.png"][..], &small].concat(),
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let diff = with_closed_stdout(&["diff", "a.png", "a.png"], dir.path());
+    assert_eq!(diff.status.code(), Some(0), "{}", stderr(&diff));
+    assert!(!stderr(&diff).contains("panicked"), "{}", stderr(&diff));
+    let limit = with_closed_stdout(&["diff", "a.png", "a.png", "--max-diff", "0"], dir.path());
+    assert_eq!(limit.status.code(), Some(0), "{}", stderr(&limit));
+
+    let args = [&["render", "-o", "b.png", "--stats", "json"][..], &small].concat();
+    let render = with_closed_stdout(&args, dir.path());
+    assert_eq!(render.status.code(), Some(0), "{}", stderr(&render));
+    assert!(dir.path().join("b.png").exists());
+    let orbit = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/animation/orbit.toml");
+    let batch = [
+        orbit,
+        "-o",
+        "{frame}.png",
+        "--frames",
+        "0-3",
+        "--stats",
+        "json",
+    ];
+    let render = with_closed_stdout(&[&["render"][..], &batch, &small].concat(), dir.path());
+    assert_eq!(render.status.code(), Some(0), "{}", stderr(&render));
+    assert!((0..4).all(|frame| dir.path().join(format!("{frame}.png")).exists()));
+
+    let bench = [
+        "bench",
+        "--runs",
+        "1",
+        "--warmup",
+        "0",
+        "--threads",
+        "1",
+        "--no-replay",
+    ];
+    let bench = with_closed_stdout(&[&bench[..], &small].concat(), dir.path());
+    assert_eq!(bench.status.code(), Some(0), "{}", stderr(&bench));
+}
+
+#[test]
+fn diff_reads_images_up_to_the_size_raypack_writes() {
+    let dir = tempfile::tempdir().unwrap();
+    // Headers only: the decoder's limits are checked before any pixel is read.
+    std::fs::write(dir.path().join("cap.ppm"), b"P6\n16384 16384\n255\n").unwrap();
+    std::fs::write(dir.path().join("over.ppm"), b"P6\n32769 1\n255\n").unwrap();
+    let out = raypack(&["diff", "cap.ppm", "cap.ppm"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    let message = stderr(&out);
+    assert!(message.contains("cap.ppm"), "{message}");
+    assert!(!message.to_lowercase().contains("limit"), "{message}");
+    let out = raypack(&["diff", "over.ppm", "over.ppm"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("limit"), "{}", stderr(&out));
+}
+
+#[test]
+fn diff_limits_must_be_numbers_in_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let image = image::RgbImage::new(2, 2);
+    image.save(dir.path().join("a.png")).unwrap();
+    for value in ["nan", "NaN", "inf", "-inf", "-1", "100.5", "1e3", "x"] {
+        let limit = format!("--min-identical={value}");
+        let out = raypack(&["diff", "a.png", "a.png", &limit], dir.path());
+        assert_eq!(out.status.code(), Some(2), "{value}: {}", stderr(&out));
+        assert!(
+            stderr(&out).contains("0 to 100"),
+            "{value}: {}",
+            stderr(&out)
+        );
+    }
+    for value in ["0", "100", "99.99"] {
+        let out = raypack(
+            &["diff", "a.png", "a.png", "--min-identical", value],
+            dir.path(),
+        );
+        assert_eq!(out.status.code(), Some(0), "{value}: {}", stderr(&out));
+    }
+}

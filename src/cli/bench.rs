@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use raypack::bench::{self, progress::Progress, sweep};
 
-use super::{built_in, check_output_folder, load_file, stop_on_signals, OverrideArgs};
+use super::{built_in, check_output_folder, load_file, print, stop_on_signals, OverrideArgs};
 use crate::{usage, Failure};
 
 #[derive(clap::Args)]
@@ -94,7 +94,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
     let mut progress = Progress::new(plan.steps(), std::io::stderr().is_terminal());
     let report = plan.run(estimate, stop.flag(), &mut progress)?;
 
-    print!("{}", bench::report::render(&report));
+    print(&bench::report::render(&report));
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report)
             .map_err(|e| anyhow::anyhow!("cannot encode the report: {e}"))?;

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use raypack::film;
 
+use super::print;
 use crate::Failure;
 
 #[derive(clap::Args)]
@@ -17,8 +18,16 @@ pub struct DiffArgs {
     #[arg(long, value_name = "N")]
     max_diff: Option<u8>,
     /// Exit 1 if fewer than PCT percent of the pixels are identical.
-    #[arg(long, value_name = "PCT")]
+    #[arg(long, value_name = "PCT", value_parser = percent)]
     min_identical: Option<f64>,
+}
+
+/// `--min-identical`: a percentage, 0 to 100 (NaN would pass every image).
+fn percent(text: &str) -> Result<f64, String> {
+    text.parse::<f64>()
+        .ok()
+        .filter(|value| (0.0..=100.0).contains(value))
+        .ok_or_else(|| format!("{text:?} is not a percentage: a number from 0 to 100"))
 }
 
 pub fn run(args: &DiffArgs) -> Result<(), Failure> {
@@ -31,18 +40,19 @@ pub fn run(args: &DiffArgs) -> Result<(), Failure> {
         b_size: b.dimensions(),
     };
     let report = film::diff(&a, &b).ok_or_else(mismatch)?;
-    println!(
-        "pixels: {}\nidentical: {} ({:.4}%)\noff by more than 1: {}\nmax channel difference: {}",
+    let mut text = format!(
+        "pixels: {}\nidentical: {} ({:.4}%)\noff by more than 1: {}\nmax channel difference: {}\n",
         report.pixels,
         report.identical,
         report.identical_percent(),
         report.off_by_more_than_one,
         report.max_difference
     );
-    println!("histogram (largest channel difference: pixels):");
+    text.push_str("histogram (largest channel difference: pixels):\n");
     for (difference, count) in report.histogram.iter().enumerate().filter(|(_, &n)| n > 0) {
-        println!("  {difference:>3}: {count}");
+        text.push_str(&format!("  {difference:>3}: {count}\n"));
     }
+    print(&text);
     if let Some(path) = &args.heatmap {
         let map = film::heatmap(&a, &b).ok_or_else(mismatch)?;
         film::write_image(&map, path)?;

@@ -76,6 +76,16 @@ pub fn check_output_folder(folder: &Path) -> Result<(), Failure> {
     }
 }
 
+/// Writes `text` to stdout. A closed stdout (`raypack diff a b | head -1`) is no failure of the
+/// command: what it does and its exit code stay the same, and the output is dropped.
+pub fn print(text: &str) {
+    use std::io::Write;
+    let mut stdout = std::io::stdout().lock();
+    let _ = stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush());
+}
+
 /// A stop that SIGINT and SIGTERM request, for work that keeps what finished.
 pub fn stop_on_signals() -> Result<Stop, Failure> {
     signal_failure(Stop::on_signals())

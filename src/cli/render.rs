@@ -16,7 +16,7 @@ use raypack::render::{self, Backend, RenderStats};
 use raypack::scene::Scene;
 
 use super::{
-    built_in, check_output_folder, exit_on_signals, load_file, stop_on_signals, OverrideArgs,
+    built_in, check_output_folder, exit_on_signals, load_file, print, stop_on_signals, OverrideArgs,
 };
 use crate::{usage, Failure};
 
@@ -313,10 +313,8 @@ impl<'a> Reporter<'a> {
         }
         if let Some(StatsFormat::Json) = self.stats {
             let name = &self.inputs[job.input].name;
-            println!(
-                "{}",
-                stats_json(name, job, scene, self.backend, self.threads, &stats)
-            );
+            let record = stats_json(name, job, scene, self.backend, self.threads, &stats);
+            print(&format!("{record}\n"));
         }
     }
 
