@@ -241,3 +241,20 @@ fn sigint_stops_the_batch_with_only_whole_images_written() {
         assert!(image.is_ok(), "{name} does not decode");
     }
 }
+
+#[test]
+fn a_huge_frame_list_is_refused_without_expanding_it() {
+    let dir = TempDir::new().unwrap();
+    // 18 KB of items that each select a million frames.
+    let spec = vec!["0-999999"; 2000].join(",");
+    let output = raypack(
+        dir.path(),
+        &["render", ORBIT, "--frames", &spec, "-o", "{frame}.png"],
+    );
+    assert_exit(&output, 2);
+    assert!(
+        stderr(&output).contains("selects frame 999999, but the scene has frames 0 to 63"),
+        "{}",
+        stderr(&output)
+    );
+}

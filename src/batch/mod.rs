@@ -54,38 +54,58 @@ pub struct Job {
     pub path: PathBuf,
 }
 
+/// The most images one batch may hold, all shards together: a million frames of each of four
+/// scenes. Past this the list of images alone takes gigabytes; split the batch.
+pub const MAX_BATCH_IMAGES: u64 = 4 * crate::scene::MAX_FRAMES as u64;
+
 /// Every image of `inputs`: each scene's `frames` (all of its frames when `None`), named by
-/// `pattern`. Refuses a selection past a scene's last frame, and names that would collide.
+/// `pattern`. Refuses a selection past a scene's last frame, a batch of more than
+/// [`MAX_BATCH_IMAGES`] (before listing it), and names that would collide.
 pub fn plan(
     inputs: &[Input],
     frames: Option<&FrameSpec>,
     pattern: &OutputPattern,
 ) -> Result<Vec<Job>, String> {
-    let selected = frames.map(FrameSpec::expand);
-    let mut jobs = Vec::new();
-    for (index, input) in inputs.iter().enumerate() {
-        let count = input.animation.frames();
-        let frames = match &selected {
-            Some(frames) => match frames.last() {
-                Some(&last) if last >= count => {
-                    return Err(format!(
-                        "{}: --frames selects frame {last}, but the scene has {}",
-                        input.name,
-                        match count {
-                            1 => "only frame 0 (it has no [animation])".to_owned(),
-                            _ => format!("frames 0 to {}", count - 1),
-                        }
-                    ));
+    let selected = frames.map(|spec| (spec.last(), spec.frames()));
+    if let Some((last, _)) = &selected {
+        if let Some(input) = inputs
+            .iter()
+            .find(|input| *last >= input.animation.frames())
+        {
+            let count = input.animation.frames();
+            return Err(format!(
+                "{}: --frames selects frame {last}, but the scene has {}",
+                input.name,
+                match count {
+                    1 => "only frame 0 (it has no [animation])".to_owned(),
+                    _ => format!("frames 0 to {}", count - 1),
                 }
-                _ => frames.clone(),
-            },
-            None => (0..count).collect(),
-        };
-        jobs.extend(frames.into_iter().map(|frame| Job {
+            ));
+        }
+    }
+    let images: u64 = inputs
+        .iter()
+        .map(|input| match &selected {
+            Some((_, frames)) => frames.len() as u64,
+            None => u64::from(input.animation.frames()),
+        })
+        .sum();
+    if images > MAX_BATCH_IMAGES {
+        return Err(format!(
+            "the batch has {images} images, more than the {MAX_BATCH_IMAGES} one batch may hold; split it into several runs"
+        ));
+    }
+    let mut jobs = Vec::with_capacity(images as usize);
+    for (index, input) in inputs.iter().enumerate() {
+        let job = |frame| Job {
             input: index,
             frame,
             path: pattern.path(&input.stem, frame),
-        }));
+        };
+        match &selected {
+            Some((_, frames)) => jobs.extend(frames.iter().map(job)),
+            None => jobs.extend((0..input.animation.frames()).map(job)),
+        }
     }
     if inputs.len() > 1 && !pattern.has_scene() {
         return Err(format!(
@@ -275,6 +295,8 @@ mod tests {
         assert!(refused(&[input("a", 1)], Some("1"), "x.png").contains("only frame 0"));
         let twins = [input("a", 1), input("a", 1)];
         assert!(refused(&twins, None, "{scene}.png").contains("both be written to a.png"));
+        let long: Vec<Input> = (0..5).map(|_| input("a", 1_000_000)).collect();
+        assert!(refused(&long, None, "{scene}{frame}.png").contains("more than the 4000000"));
         let pattern = OutputPattern::parse("x.png").unwrap();
         assert!(plan(
             &[input("a", 2)],
