@@ -105,10 +105,27 @@ fn run() -> ExitCode {
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
         Err(failure) => {
-            eprintln!("raypack: {:#}", failure.error);
+            eprintln!("raypack: {}", message(&failure.error));
             ExitCode::from(failure.code)
         }
     }
+}
+
+/// An error and its causes, `: `-separated, each said once: many errors (an I/O error of a
+/// path, an image error) already include the cause they carry in their own text.
+fn message(error: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in error.chain() {
+        let part = cause.to_string();
+        if text.contains(&part) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&part);
+    }
+    text
 }
 
 /// `--version`: the crate version and the SIMD instruction set the packet backend was built for.

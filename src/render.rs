@@ -50,7 +50,15 @@ impl RenderStats {
 }
 
 /// Renders `scene` with `backend` on the current rayon pool (see [`with_threads`]).
+///
+/// # Panics
+///
+/// If the scene breaks a rule of [`Scene::validate`] (the loader's scenes never do): tracing it
+/// could overflow the stack or produce garbage.
 pub fn render(scene: &Scene, backend: Backend) -> (Framebuffer, RenderStats) {
+    if let Err(error) = scene.validate() {
+        panic!("render: invalid scene: {error}");
+    }
     match backend {
         Backend::Scalar => {
             let tracer = ScalarBackend::new(scene);

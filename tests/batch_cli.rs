@@ -258,3 +258,27 @@ fn a_huge_frame_list_is_refused_without_expanding_it() {
         stderr(&output)
     );
 }
+
+#[test]
+fn a_scene_stem_that_would_leave_the_output_folder_is_refused() {
+    let dir = TempDir::new().unwrap();
+    std::fs::create_dir(dir.path().join("out")).unwrap();
+    let dots = scene(dir.path(), "...toml", "");
+    let output = raypack(
+        dir.path(),
+        &["render", dots.to_str().unwrap(), "-o", "out/{scene}.png"],
+    );
+    assert_exit(&output, 2);
+    assert!(
+        stderr(&output).contains("would leave the output folder"),
+        "{}",
+        stderr(&output)
+    );
+    assert!(!dir.path().join("..png").exists() && !dir.path().join("out/..png").exists());
+    // Without {scene} the stem does not matter.
+    let output = raypack(
+        dir.path(),
+        &["render", dots.to_str().unwrap(), "-o", "out/x.png"],
+    );
+    assert_exit(&output, 0);
+}

@@ -343,3 +343,109 @@ fn diff_limits_must_be_numbers_in_range() {
         assert_eq!(out.status.code(), Some(0), "{value}: {}", stderr(&out));
     }
 }
+
+#[test]
+fn messages_say_each_thing_once_and_plainly() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("folder.png")).unwrap();
+    // The cause of an I/O error once, not twice.
+    let out = raypack(&["diff", "folder.png", "folder.png"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    let message = stderr(&out);
+    assert_eq!(message.matches("os error 21").count(), 1, "{message}");
+    // The pattern as written, not a stand-in for its placeholders.
+    let out = raypack(&["render", "-o", "out/{scene}.gif"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("out/{scene}.gif: unsupported image format"),
+        "{}",
+        stderr(&out)
+    );
+    // A lone frame item is quoted once, by the command line.
+    let out = raypack(&["render", "--frames", "9-2"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(stderr(&out).matches("9-2").count(), 1, "{}", stderr(&out));
+    // One sphere, one light.
+    std::fs::write(dir.path().join("one.toml"), SMALL_SCENE).unwrap();
+    let out = raypack(&["check", "one.toml"], dir.path());
+    assert!(
+        stderr(&out).contains("(20x10, 1 sphere, 1 light)"),
+        "{}",
+        stderr(&out)
+    );
+    // An unknown key is cut short like a value.
+    let long_key = "k".repeat(10_000_000);
+    std::fs::write(
+        dir.path().join("key.toml"),
+        format!("[render]\n{long_key} = 1\n"),
+    )
+    .unwrap();
+    let out = raypack(&["check", "key.toml"], dir.path());
+    assert_eq!(out.status.code(), Some(3));
+    assert!(out.stderr.len() < 1000, "{} bytes", out.stderr.len());
+    assert!(
+        stderr(&out).contains("kkk ..."),
+        "{}",
+        &stderr(&out)[..200.min(out.stderr.len())]
+    );
+}
+
+#[test]
+fn a_write_error_names_the_folder_not_a_temporary_file() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("file"), b"not a folder").unwrap();
+    let image = image::RgbImage::new(2, 2);
+    let error = raypack::film::write_image(&image, &dir.path().join("file/x.png")).unwrap_err();
+    let message = error.to_string();
+    assert!(message.contains("file"), "{message}");
+    assert!(!message.contains(".raypack-"), "{message}");
+}
+
+#[test]
+fn likely_mistakes_in_valid_scenes_are_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let fractions = SMALL_SCENE.replace("[255, 0, 0]", "[1, 0, 0]");
+    std::fs::write(dir.path().join("fractions.toml"), fractions).unwrap();
+    let out = raypack(&["render", "fractions.toml", "-o", "a.png"], dir.path());
+    assert!(out.status.success());
+    assert!(
+        stderr(&out).contains("warning: fractions.toml: every colour is at most 1"),
+        "{}",
+        stderr(&out)
+    );
+
+    let square = format!("{SMALL_SCENE}\n[camera]\nviewport = [2, 1]\n");
+    std::fs::write(dir.path().join("viewport.toml"), square).unwrap();
+    let stretched = ["render", "viewport.toml", "-o", "b.png", "--width", "10"];
+    let out = raypack(&stretched, dir.path());
+    assert!(out.status.success());
+    assert!(
+        stderr(&out).contains("warning: viewport.toml: the image is 10x10"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(stderr(&out).contains("stretched"), "{}", stderr(&out));
+    // The scene's own aspect, or no explicit viewport: no warning.
+    for args in [
+        &[
+            "render",
+            "viewport.toml",
+            "-o",
+            "c.png",
+            "--width",
+            "40",
+            "--height",
+            "20",
+        ][..],
+        &["render", "one.toml", "-o", "d.png", "--width", "10"],
+    ] {
+        std::fs::write(dir.path().join("one.toml"), SMALL_SCENE).unwrap();
+        let out = raypack(args, dir.path());
+        assert!(out.status.success(), "{}", stderr(&out));
+        assert!(
+            !stderr(&out).contains("warning"),
+            "{args:?}: {}",
+            stderr(&out)
+        );
+    }
+}

@@ -161,5 +161,8 @@ fn leftovers_of_dead_runs_are_removed_and_those_of_live_ones_kept() {
     kept.sort();
     assert_eq!(names(dir.path()), kept);
     let message = String::from_utf8_lossy(&output.stderr);
-    assert!(message.contains("removed 1 temporary file"), "{message}");
+    assert!(
+        message.contains("removed 1 temporary file that dead runs left"),
+        "{message}"
+    );
 }

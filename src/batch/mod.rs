@@ -107,6 +107,14 @@ pub fn plan(
             None => jobs.extend((0..input.animation.frames()).map(job)),
         }
     }
+    if pattern.has_scene() {
+        if let Some(input) = inputs.iter().find(|input| !usable_stem(&input.stem)) {
+            return Err(format!(
+                "{}: the file name makes {{scene}} {:?}, which would leave the output folder; rename the file",
+                input.name, input.stem
+            ));
+        }
+    }
     if inputs.len() > 1 && !pattern.has_scene() {
         return Err(format!(
             "{} scenes need an output pattern with {{scene}} (as in -o 'out/{{scene}}.png') so that their images do not overwrite each other",
@@ -124,7 +132,7 @@ pub fn plan(
     for job in &jobs {
         if let Some(first) = owners.insert(&job.path, job) {
             return Err(format!(
-                "{} frame {} and {} frame {} would both be written to {}; scenes with the same file name need the folder in the pattern or distinct names",
+                "{} frame {} and {} frame {} would both be written to {}; {{scene}} is the file name without its folder, so scenes with the same file name need distinct names (or separate runs)",
                 inputs[first.input].name,
                 first.frame,
                 inputs[job.input].name,
@@ -134,6 +142,12 @@ pub fn plan(
         }
     }
     Ok(jobs)
+}
+
+/// Whether a scene's file stem can stand for `{scene}` in a path: one name, not `.` or `..`
+/// (`...toml` has the stem `..`) and no separator.
+fn usable_stem(stem: &str) -> bool {
+    !matches!(stem, "" | "." | "..") && !stem.contains(['/', '\\'])
 }
 
 /// How to render every image of a batch.
@@ -295,6 +309,11 @@ mod tests {
         assert!(refused(&[input("a", 1)], Some("1"), "x.png").contains("only frame 0"));
         let twins = [input("a", 1), input("a", 1)];
         assert!(refused(&twins, None, "{scene}.png").contains("both be written to a.png"));
+        let dots = Input {
+            stem: "..".to_owned(),
+            ..input("...", 1)
+        };
+        assert!(refused(&[dots], None, "out/{scene}.png").contains("would leave the output folder"));
         let long: Vec<Input> = (0..5).map(|_| input("a", 1_000_000)).collect();
         assert!(refused(&long, None, "{scene}{frame}.png").contains("more than the 4000000"));
         let pattern = OutputPattern::parse("x.png").unwrap();

@@ -8,6 +8,8 @@ use std::path::PathBuf;
 
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct OutputPattern {
+    /// The pattern as written, for messages.
+    text: String,
     parts: Vec<Part>,
 }
 
@@ -60,7 +62,15 @@ impl OutputPattern {
         if parts.is_empty() {
             return Err(refuse("is empty".to_owned()));
         }
-        Ok(OutputPattern { parts })
+        Ok(OutputPattern {
+            text: pattern.to_owned(),
+            parts,
+        })
+    }
+
+    /// The pattern as written (`out/{scene}_{frame:04}.png`).
+    pub fn as_str(&self) -> &str {
+        &self.text
     }
 
     pub fn has_scene(&self) -> bool {

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use raypack::scene;
 
+use super::count;
 use crate::Failure;
 
 #[derive(clap::Args)]
@@ -19,12 +20,12 @@ pub fn run(args: &CheckArgs) -> Result<(), Failure> {
     for path in scenes {
         match scene::load_scene(path) {
             Ok(scene) => eprintln!(
-                "{}: ok ({}x{}, {} spheres, {} lights)",
+                "{}: ok ({}x{}, {}, {})",
                 path.display(),
                 scene.render.width,
                 scene.render.height,
-                scene.spheres.len(),
-                scene.lights.len()
+                count(scene.spheres.len(), "sphere"),
+                count(scene.lights.len(), "light")
             ),
             Err(error) => {
                 eprintln!("raypack: {error}");

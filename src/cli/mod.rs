@@ -76,6 +76,11 @@ pub fn check_output_folder(folder: &Path) -> Result<(), Failure> {
     }
 }
 
+/// "1 sphere", "3 spheres": a count and its noun, for messages.
+pub fn count(number: usize, noun: &str) -> String {
+    format!("{number} {noun}{}", if number == 1 { "" } else { "s" })
+}
+
 /// Writes `text` to stdout. A closed stdout (`raypack diff a b | head -1`) is no failure of the
 /// command: what it does and its exit code stay the same, and the output is dropped.
 pub fn print(text: &str) {

@@ -16,7 +16,8 @@ use raypack::render::{self, Backend, RenderStats};
 use raypack::scene::Scene;
 
 use super::{
-    built_in, check_output_folder, exit_on_signals, load_file, print, stop_on_signals, OverrideArgs,
+    built_in, check_output_folder, count, exit_on_signals, load_file, print, stop_on_signals,
+    OverrideArgs,
 };
 use crate::{usage, Failure};
 
@@ -94,8 +95,9 @@ fn load_inputs(paths: &[PathBuf]) -> (Vec<Input>, Vec<raypack::Error>) {
 }
 
 pub fn run(args: RenderArgs) -> Result<(), Failure> {
-    // The format is checked before anything is loaded; `x` and 0 stand for any scene and frame.
-    film::Format::from_path(&args.output.path("x", 0))?;
+    // The format is checked before anything is loaded, on the pattern as written: its
+    // placeholders come before the extension.
+    film::Format::from_path(Path::new(args.output.as_str()))?;
     let (inputs, invalid) = load_inputs(&args.scenes);
     let invalid_count = invalid.len();
     let mut invalid = invalid.into_iter();
@@ -124,6 +126,13 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
     let overrides = args
         .overrides
         .validated(inputs.iter().map(|input| input.animation.scene()))?;
+    for input in &inputs {
+        let scene = input.animation.scene();
+        let warnings = scene.warnings().into_iter();
+        for warning in warnings.chain(overrides.stretch_warning(scene)) {
+            eprintln!("raypack: warning: {}: {warning}", input.name);
+        }
+    }
     let planned = batch::plan(&inputs, args.frames.as_ref(), &args.output).map_err(usage)?;
     let single = args.scenes.len() <= 1 && planned.len() == 1;
     let planned_count = planned.len();
@@ -141,8 +150,8 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
         let removed = film::partial::remove_dead(folder);
         if removed > 0 {
             eprintln!(
-                "raypack: removed {removed} temporary file{} that runs no longer running left in {}",
-                if removed == 1 { "" } else { "s" },
+                "raypack: removed {} that dead runs left in {}",
+                count(removed, "temporary file"),
                 folder.display()
             );
         }
@@ -180,7 +189,7 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
             summary.elapsed.as_secs_f64(),
             summary.images_per_second(),
             summary.mrays_per_second(),
-            thread_count(threads),
+            count(threads, "thread"),
         );
         if let Some(shard) = &args.shard {
             line.push_str(&format!(
@@ -347,18 +356,13 @@ fn summary_line(
         scene.render.height,
         backend.name(),
         simd_of(backend),
-        thread_count(threads),
+        count(threads, "thread"),
         rays.primary,
         rays.shadow,
         rays.reflection,
         stats.elapsed.as_secs_f64(),
         stats.mrays_per_second(),
     )
-}
-
-/// "1 thread", "8 threads": the batch summary and each image's line say it alike.
-fn thread_count(threads: usize) -> String {
-    format!("{threads} thread{}", if threads == 1 { "" } else { "s" })
 }
 
 /// The SIMD a backend traces with, for reports.

@@ -432,14 +432,7 @@ impl Checker<'_> {
 
     /// The source text of `span`, on one line and cut short, for quoting in a message.
     fn text(&self, span: Range<usize>) -> String {
-        const LIMIT: usize = 60;
-        let text = self.source.get(span).unwrap_or_default();
-        let mut quoted = text.split_whitespace().collect::<Vec<_>>().join(" ");
-        if let Some((cut, _)) = quoted.char_indices().nth(LIMIT) {
-            quoted.truncate(cut);
-            quoted.push_str(" ...");
-        }
-        quoted
+        shorten(self.source.get(span).unwrap_or_default())
     }
 
     /// How a value was written, for the "got ..." part of a message.
@@ -1131,6 +1124,17 @@ impl Checker<'_> {
 
 /// serde's key path without the private field names of [`Spanned`] and toml's date-times,
 /// with keys that are not bare TOML keys quoted as TOML would (`render."wi dth"`).
+/// `text` on one line and cut short, for quoting a value or a key in a message.
+fn shorten(text: &str) -> String {
+    const LIMIT: usize = 60;
+    let mut quoted = text.split_whitespace().collect::<Vec<_>>().join(" ");
+    if let Some((cut, _)) = quoted.char_indices().nth(LIMIT) {
+        quoted.truncate(cut);
+        quoted.push_str(" ...");
+    }
+    quoted
+}
+
 fn key_path(path: &serde_path_to_error::Path) -> Option<String> {
     let mut key = String::new();
     for segment in path.iter() {
@@ -1145,9 +1149,9 @@ fn key_path(path: &serde_path_to_error::Path) -> Option<String> {
                 }
                 let bare = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
                 if !name.is_empty() && name.chars().all(bare) {
-                    key.push_str(name);
+                    key.push_str(&shorten(name));
                 } else {
-                    key.push_str(&format!("{name:?}"));
+                    key.push_str(&format!("{:?}", shorten(name)));
                 }
             }
             Segment::Unknown => {}

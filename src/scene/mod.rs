@@ -9,6 +9,7 @@ pub mod book;
 mod camera;
 pub mod load;
 pub mod random;
+mod validate;
 
 pub use animation::{Animation, MAX_FRAMES};
 pub use camera::{Camera, Viewport};

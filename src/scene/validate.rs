@@ -1,0 +1,337 @@
+//! The rules of a scene, for scenes built in code: the TOML loader enforces them on files with
+//! their locations, and [`Scene::validate`] on any [`Scene`] before it is rendered, so that a
+//! scene the backends cannot trace (a depth past the scalar reference's stack, a negative
+//! radius, a NaN) is refused rather than crashing or rendering garbage. Also the warnings of
+//! scenes that are valid but probably not what their author meant.
+
+use glam::{Mat3, Vec3};
+
+use super::{check_depth, check_size, Light, RenderOverrides, Scene, MAX_SPHERES};
+use crate::error::SceneError;
+
+/// How errors of a scene built in code name it.
+const IN_MEMORY: &str = "<scene>";
+
+fn refuse(key: impl Into<String>, message: impl Into<String>) -> SceneError {
+    SceneError {
+        file: IN_MEMORY.to_owned(),
+        location: None,
+        key: Some(key.into()),
+        message: message.into(),
+    }
+}
+
+/// `rule` must hold for `value`, or the error says so with what was found.
+fn check(
+    holds: bool,
+    key: &str,
+    rule: &str,
+    found: impl std::fmt::Debug,
+) -> Result<(), SceneError> {
+    if holds {
+        Ok(())
+    } else {
+        Err(refuse(key, format!("{rule}, got {found:?}")))
+    }
+}
+
+const FINITE: &str = "must be finite";
+
+fn finite_vector(value: Vec3, key: &str) -> Result<(), SceneError> {
+    check(value.is_finite(), key, FINITE, value.to_array())
+}
+
+fn colour(value: Vec3, key: &str) -> Result<(), SceneError> {
+    let in_range = value.to_array().iter().all(|c| (0.0..=255.0).contains(c));
+    check(
+        in_range,
+        key,
+        "must have channels from 0 to 255",
+        value.to_array(),
+    )
+}
+
+fn finite_matrix(value: Mat3, key: &str) -> Result<(), SceneError> {
+    check(value.is_finite(), key, FINITE, value.to_cols_array())
+}
+
+impl Scene {
+    /// Checks every rule that a scene file obeys (SCENES.md and raypack's limits), so that a
+    /// scene built in code is as safe to render as a loaded one. The error names the key
+    /// (`spheres[2].radius`) in the file `<scene>`.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let render = &self.render;
+        check_size(render.width, render.height).map_err(|message| refuse("render", message))?;
+        check_depth(render.recursion_depth)
+            .map_err(|message| refuse("render.recursion_depth", message))?;
+        colour(render.background, "render.background")?;
+        let epsilon = render.epsilon;
+        check(
+            epsilon >= 0.0 && epsilon.is_finite(),
+            "render.epsilon",
+            "must be finite and >= 0",
+            epsilon,
+        )?;
+
+        let camera = &self.camera;
+        finite_vector(camera.position, "camera.position")?;
+        finite_matrix(camera.rotation, "camera.rotation")?;
+        if let Some((width, height)) = camera.viewport {
+            let positive = [width, height]
+                .iter()
+                .all(|side| side.is_finite() && *side > 0.0);
+            check(
+                positive,
+                "camera.viewport",
+                "must be finite and > 0",
+                [width, height],
+            )?;
+        }
+        let plane = camera.projection_plane;
+        check(
+            plane.is_finite() && plane > 0.0,
+            "camera.projection_plane",
+            "must be finite and > 0",
+            plane,
+        )?;
+
+        check(
+            self.spheres.len() <= MAX_SPHERES,
+            "spheres",
+            &format!("must hold at most {MAX_SPHERES} spheres"),
+            self.spheres.len(),
+        )?;
+        for (index, sphere) in self.spheres.iter().enumerate() {
+            let key = |name: &str| format!("spheres[{index}].{name}");
+            finite_vector(sphere.center, &key("center"))?;
+            let radius = sphere.radius;
+            check(
+                radius.is_finite() && radius > 0.0,
+                &key("radius"),
+                "must be finite and > 0",
+                radius,
+            )?;
+            colour(sphere.color, &key("color"))?;
+            if let Some(specular) = sphere.specular {
+                let rule = "must be finite and >= 0 (None is matte)";
+                check(
+                    specular.is_finite() && specular >= 0.0,
+                    &key("specular"),
+                    rule,
+                    specular,
+                )?;
+            }
+            let reflective = sphere.reflective;
+            check(
+                (0.0..=1.0).contains(&reflective),
+                &key("reflective"),
+                "must be from 0 to 1",
+                reflective,
+            )?;
+        }
+        for (index, light) in self.lights.iter().enumerate() {
+            let key = |name: &str| format!("lights[{index}].{name}");
+            let intensity = light.intensity();
+            check(
+                intensity.is_finite() && intensity >= 0.0,
+                &key("intensity"),
+                "must be finite and >= 0",
+                intensity,
+            )?;
+            match *light {
+                Light::Ambient { .. } => {}
+                Light::Point { position, .. } => finite_vector(position, &key("position"))?,
+                Light::Directional { direction, .. } => {
+                    let squared = direction.length_squared();
+                    let rule = "must have a squared length that is > 0 and finite in f32";
+                    check(
+                        squared > 0.0 && squared.is_finite(),
+                        &key("direction"),
+                        rule,
+                        direction.to_array(),
+                    )?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// What is probably a mistake in a valid scene, one message each: colours written as 0..1.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut warnings = Vec::new();
+        let at_most_one = |colour: Vec3| colour.max_element() <= 1.0;
+        let colours_at_most_one = !self.spheres.is_empty()
+            && self.spheres.iter().all(|sphere| at_most_one(sphere.color))
+            && at_most_one(self.render.background);
+        if colours_at_most_one {
+            warnings.push(
+                "every colour is at most 1, but colours go from 0 to 255 (as in the book), so the \
+                 image will be nearly black; write red as [255, 0, 0]"
+                    .to_owned(),
+            );
+        }
+        warnings
+    }
+}
+
+impl RenderOverrides {
+    /// The warning for an override of the image size that changes its aspect while the scene
+    /// gives `camera.viewport` explicitly: the viewport keeps its shape, so the image is
+    /// stretched. (Without an explicit viewport, it follows the image and pixels stay square.)
+    pub fn stretch_warning(&self, scene: &Scene) -> Option<String> {
+        let (viewport_width, viewport_height) = scene.camera.viewport?;
+        if self.width.is_none() && self.height.is_none() {
+            return None;
+        }
+        let width = self.width.unwrap_or(scene.render.width);
+        let height = self.height.unwrap_or(scene.render.height);
+        let aspect = |w: f64, h: f64| w / h;
+        let image = aspect(f64::from(width), f64::from(height));
+        let before = aspect(
+            f64::from(scene.render.width),
+            f64::from(scene.render.height),
+        );
+        let viewport = aspect(f64::from(viewport_width), f64::from(viewport_height));
+        let differs = |a: f64, b: f64| (a / b - 1.0).abs() > 1e-3;
+        (differs(image, before) && differs(image, viewport)).then(|| {
+            format!(
+                "the image is {width}x{height} (aspect {image:.3}) but camera.viewport is \
+                 {viewport_width}x{viewport_height} (aspect {viewport:.3}), so the image will be \
+                 stretched; keep the scene's aspect or change its viewport"
+            )
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{book, Sphere};
+
+    fn refused(change: impl FnOnce(&mut Scene)) -> String {
+        let mut scene = book::reflections();
+        change(&mut scene);
+        scene.validate().expect_err("invalid").to_string()
+    }
+
+    #[test]
+    fn the_book_scene_is_valid() {
+        assert_eq!(book::reflections().validate(), Ok(()));
+        assert!(book::reflections().warnings().is_empty());
+    }
+
+    #[test]
+    fn every_rule_of_a_scene_file_holds_for_scenes_built_in_code() {
+        for (message, change) in [
+            (
+                "render.recursion_depth recursion_depth must be from 0 to 64, got 1000000",
+                Box::new(|s: &mut Scene| s.render.recursion_depth = 1_000_000)
+                    as Box<dyn FnOnce(&mut Scene)>,
+            ),
+            (
+                "render width must be",
+                Box::new(|s: &mut Scene| s.render.width = 0),
+            ),
+            (
+                "render.epsilon must be finite and >= 0, got NaN",
+                Box::new(|s: &mut Scene| s.render.epsilon = f32::NAN),
+            ),
+            (
+                "render.background must have channels",
+                Box::new(|s: &mut Scene| s.render.background = Vec3::splat(300.0)),
+            ),
+            (
+                "camera.position must be finite",
+                Box::new(|s: &mut Scene| s.camera.position.x = f32::INFINITY),
+            ),
+            (
+                "camera.viewport must be finite and > 0",
+                Box::new(|s: &mut Scene| s.camera.viewport = Some((1.0, 0.0))),
+            ),
+            (
+                "camera.projection_plane must be",
+                Box::new(|s: &mut Scene| s.camera.projection_plane = -1.0),
+            ),
+            (
+                "spheres[1].radius must be finite and > 0, got -2.0",
+                Box::new(|s: &mut Scene| s.spheres[1].radius = -2.0),
+            ),
+            (
+                "spheres[0].color must have channels",
+                Box::new(|s: &mut Scene| s.spheres[0].color.y = -1.0),
+            ),
+            (
+                "spheres[0].specular must be",
+                Box::new(|s: &mut Scene| s.spheres[0].specular = Some(f32::NAN)),
+            ),
+            (
+                "spheres[2].reflective must be from 0 to 1",
+                Box::new(|s: &mut Scene| s.spheres[2].reflective = 1.5),
+            ),
+            (
+                "lights[0].intensity must be",
+                Box::new(|s: &mut Scene| s.lights[0] = Light::Ambient { intensity: -1.0 }),
+            ),
+            (
+                "lights[1].direction must have a squared length",
+                Box::new(|s: &mut Scene| {
+                    s.lights[1] = Light::Directional {
+                        intensity: 1.0,
+                        direction: Vec3::splat(1e-30),
+                    }
+                }),
+            ),
+        ] {
+            let error = refused(change);
+            assert!(error.starts_with("<scene>: "), "{error}");
+            assert!(error.contains(message), "{message:?} in {error:?}");
+        }
+    }
+
+    #[test]
+    fn colours_written_as_fractions_are_warned_about() {
+        let mut scene = book::reflections();
+        for sphere in &mut scene.spheres {
+            sphere.color /= 255.0;
+        }
+        assert!(scene.warnings()[0].contains("from 0 to 255"));
+        scene.spheres.push(Sphere {
+            color: Vec3::new(2.0, 0.0, 0.0),
+            ..scene.spheres[0]
+        });
+        assert!(scene.warnings().is_empty());
+    }
+
+    #[test]
+    fn a_size_override_stretches_only_an_explicit_viewport() {
+        let mut scene = book::reflections();
+        let wide = RenderOverrides {
+            width: Some(1200),
+            ..RenderOverrides::default()
+        };
+        assert_eq!(
+            wide.stretch_warning(&scene),
+            None,
+            "the viewport follows the image"
+        );
+        scene.camera.viewport = Some((1.0, 1.0));
+        assert!(wide.stretch_warning(&scene).unwrap().contains("stretched"));
+        let same_aspect = RenderOverrides {
+            width: Some(300),
+            height: Some(300),
+            ..RenderOverrides::default()
+        };
+        assert_eq!(same_aspect.stretch_warning(&scene), None);
+        assert_eq!(RenderOverrides::default().stretch_warning(&scene), None);
+    }
+
+    #[test]
+    #[should_panic(expected = "recursion_depth must be from 0 to 64")]
+    fn render_refuses_an_invalid_scene_instead_of_overflowing_the_stack() {
+        let mut scene = book::reflections();
+        scene.render.recursion_depth = 10_000_000;
+        scene.render.width = 8;
+        scene.render.height = 8;
+        crate::render::render(&scene, crate::render::Backend::Scalar);
+    }
+}
