@@ -162,11 +162,30 @@ fn usage_errors_exit_2() {
 }
 
 #[test]
-fn a_missing_output_folder_fails_before_tracing() {
+fn missing_output_folders_are_created_and_one_that_cannot_be_fails_before_tracing() {
     let dir = tempfile::tempdir().unwrap();
-    let out = raypack(&["render", "-o", "no/such/folder/x.png"], dir.path());
+    let out = raypack(
+        &[
+            "render",
+            "-o",
+            "new/nested/x.png",
+            "--width",
+            "8",
+            "--height",
+            "6",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(dir.path().join("new/nested/x.png").is_file());
+    std::fs::write(dir.path().join("file"), b"not a folder").unwrap();
+    let out = raypack(&["render", "-o", "file/sub/x.png"], dir.path());
     assert_eq!(out.status.code(), Some(1));
-    assert!(stderr(&out).contains("does not exist"), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("cannot create the output folder file/sub"),
+        "{}",
+        stderr(&out)
+    );
     assert!(!stderr(&out).contains("Mrays/s"), "nothing was traced");
 }
 

@@ -14,7 +14,7 @@ pub mod shard;
 
 pub use frames::FrameSpec;
 pub use pattern::OutputPattern;
-pub use shard::Shard;
+pub use shard::{Shard, ShardSpec};
 
 pub use crate::stop::Stop;
 

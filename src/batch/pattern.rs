@@ -21,7 +21,84 @@ enum Part {
     Frame(usize),
 }
 
-const PLACEHOLDERS: &str = "{scene}, {frame} or {frame:04} (any width 1-9)";
+const PLACEHOLDERS: &str =
+    "{scene}, {frame} or {frame:04} (any width 1-9), #### (Blender) or %04d (ffmpeg)";
+
+/// What a pattern says where `tail` starts (at `{`, `}`, `#` or `%`).
+enum Placeholder {
+    /// A character that stands for itself, and how many bytes of `tail` it takes: `{{`, `}}`,
+    /// `%%`, or a `%` that starts no placeholder.
+    Literal(char, usize),
+    /// A placeholder, and how many bytes of `tail` it takes.
+    Part(Part, usize),
+}
+
+/// The most digits a frame number is padded to.
+const MAX_WIDTH: usize = 9;
+
+fn placeholder(tail: &str) -> Result<Placeholder, String> {
+    for doubled in ["{{", "}}", "%%"] {
+        if tail.starts_with(doubled) {
+            return Ok(Placeholder::Literal(tail.as_bytes()[0] as char, 2));
+        }
+    }
+    let width = |width: usize, written: &str| {
+        if (1..=MAX_WIDTH).contains(&width) {
+            Ok(width)
+        } else {
+            Err(format!(
+                "{written} pads to {width} digits; use 1 to {MAX_WIDTH}"
+            ))
+        }
+    };
+    match tail.as_bytes()[0] {
+        // Blender: one # per digit.
+        b'#' => {
+            let run = tail.bytes().take_while(|&byte| byte == b'#').count();
+            Ok(Placeholder::Part(
+                Part::Frame(width(run, &tail[..run])?),
+                run,
+            ))
+        }
+        // ffmpeg: %d, or %0Nd padded to N digits; any other % stands for itself.
+        b'%' => {
+            let digits = tail[1..].bytes().take_while(u8::is_ascii_digit).count();
+            if tail[1 + digits..].starts_with('d') {
+                let written = &tail[..digits + 2];
+                let padding = &tail[1..1 + digits];
+                let part = match padding {
+                    "" => Part::Frame(0),
+                    _ if padding.starts_with('0') && padding.len() > 1 => {
+                        Part::Frame(width(padding[1..].parse().unwrap_or(0), written)?)
+                    }
+                    _ => return Err(format!("unknown {written}; use {PLACEHOLDERS}")),
+                };
+                Ok(Placeholder::Part(part, written.len()))
+            } else {
+                Ok(Placeholder::Literal('%', 1))
+            }
+        }
+        _ => {
+            let close = match (tail.starts_with('{'), tail.find('}')) {
+                (true, Some(close)) => close,
+                _ => {
+                    return Err(format!(
+                        "unmatched brace; use {PLACEHOLDERS}, or {{{{ and }}}}"
+                    ))
+                }
+            };
+            let part = match &tail[1..close] {
+                "scene" => Part::Scene,
+                "frame" => Part::Frame(0),
+                name => match name.strip_prefix("frame:0").map(str::parse) {
+                    Some(Ok(width @ 1..=MAX_WIDTH)) => Part::Frame(width),
+                    _ => return Err(format!("unknown {{{name}}}; use {PLACEHOLDERS}")),
+                },
+            };
+            Ok(Placeholder::Part(part, close + 1))
+        }
+    }
+}
 
 impl OutputPattern {
     pub fn parse(pattern: &str) -> Result<OutputPattern, String> {
@@ -29,32 +106,21 @@ impl OutputPattern {
         let mut parts = Vec::new();
         let mut text = String::new();
         let mut rest = pattern;
-        while let Some(brace) = rest.find(['{', '}']) {
-            text.push_str(&rest[..brace]);
-            let tail = &rest[brace..];
-            if let Some(after) = tail.strip_prefix("{{").or_else(|| tail.strip_prefix("}}")) {
-                text.push_str(&tail[..1]);
-                rest = after;
-                continue;
-            }
-            let close = match (tail.starts_with('{'), tail.find('}')) {
-                (true, Some(close)) => close,
-                _ => {
-                    let why = format!("unmatched brace; use {PLACEHOLDERS}, or {{{{ and }}}}");
-                    return Err(refuse(why));
+        while let Some(start) = rest.find(['{', '}', '#', '%']) {
+            text.push_str(&rest[..start]);
+            let tail = &rest[start..];
+            let (part, length) = match placeholder(tail) {
+                Ok(Placeholder::Literal(literal, length)) => {
+                    text.push(literal);
+                    rest = &tail[length..];
+                    continue;
                 }
-            };
-            let part = match &tail[1..close] {
-                "scene" => Part::Scene,
-                "frame" => Part::Frame(0),
-                name => match name.strip_prefix("frame:0").map(str::parse) {
-                    Some(Ok(width @ 1..=9)) => Part::Frame(width),
-                    _ => return Err(refuse(format!("unknown {{{name}}}; use {PLACEHOLDERS}"))),
-                },
+                Ok(Placeholder::Part(part, length)) => (part, length),
+                Err(why) => return Err(refuse(why)),
             };
             parts.push(Part::Text(std::mem::take(&mut text)));
             parts.push(part);
-            rest = &tail[close + 1..];
+            rest = &tail[length..];
         }
         text.push_str(rest);
         parts.push(Part::Text(text));
@@ -113,6 +179,12 @@ mod tests {
         assert_eq!(path("f{frame:01}.png"), "f7.png");
         assert_eq!(path("{{x}}-{scene}.png"), "{x}-orbit.png");
         assert_eq!(path("render.png"), "render.png");
+        assert_eq!(path("out/{scene}_####.png"), "out/orbit_0007.png");
+        assert_eq!(path("#.png"), "7.png");
+        assert_eq!(path("f%04d.png"), "f0007.png");
+        assert_eq!(path("f%d.png"), "f7.png");
+        assert_eq!(path("100%%-%03d.png"), "100%-007.png");
+        assert_eq!(path("50%.png"), "50%.png");
         let pattern = OutputPattern::parse("a/{scene}.png").unwrap();
         assert!(pattern.has_scene() && !pattern.has_frame());
     }
@@ -127,6 +199,9 @@ mod tests {
             ("{frame:00}.png", "unknown {frame:00}"),
             ("{scene.png", "unmatched brace"),
             ("scene}.png", "unmatched brace"),
+            ("##########.png", "pads to 10 digits"),
+            ("%010d.png", "pads to 10 digits"),
+            ("%4d.png", "unknown %4d"),
         ] {
             let error = OutputPattern::parse(pattern).expect_err(pattern);
             assert!(error.contains(fragment), "{pattern:?}: {error}");

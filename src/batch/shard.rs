@@ -47,16 +47,119 @@ impl FromStr for Shard {
 
     /// `K/N`, as in `--shard $SLURM_ARRAY_TASK_ID/32`.
     fn from_str(text: &str) -> Result<Shard, String> {
-        let parse = |part: &str| {
-            part.parse::<usize>()
-                .ok()
-                .filter(|_| part.bytes().all(|byte| byte.is_ascii_digit()))
-        };
-        match text.split_once('/').map(|(k, n)| (parse(k), parse(n))) {
+        match text.split_once('/').map(|(k, n)| (decimal(k), decimal(n))) {
             Some((Some(index), Some(count))) => Shard::new(index, count),
             _ => Err(format!(
                 "{text:?} is not a shard; use K/N with 0 <= K < N, as in 3/32"
             )),
+        }
+    }
+}
+
+/// A plain decimal number: digits only, no sign or spaces.
+fn decimal(text: &str) -> Option<usize> {
+    text.parse()
+        .ok()
+        .filter(|_| text.bytes().all(|byte| byte.is_ascii_digit()))
+}
+
+/// `--shard` as given: a fixed `K/N`, or `auto` / `auto/N`, which take the shard from the
+/// scheduler that started the process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ShardSpec {
+    Fixed(Shard),
+    /// `auto`: index and count from a Slurm job array.
+    Auto,
+    /// `auto/N`: the index from the scheduler, the count given.
+    AutoOf(usize),
+}
+
+/// The variables `auto` and `auto/N` read, for messages.
+pub const SHARD_VARIABLES: &str = "SLURM_ARRAY_TASK_ID (with SLURM_ARRAY_TASK_MIN and \
+SLURM_ARRAY_TASK_COUNT) for a Slurm job array, JOB_COMPLETION_INDEX for a Kubernetes Indexed Job \
+or AWS_BATCH_JOB_ARRAY_INDEX for an AWS Batch array job";
+
+impl FromStr for ShardSpec {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<ShardSpec, String> {
+        if text == "auto" {
+            return Ok(ShardSpec::Auto);
+        }
+        if let Some(count) = text.strip_prefix("auto/") {
+            return match decimal(count) {
+                Some(count) if count >= 1 => Ok(ShardSpec::AutoOf(count)),
+                _ => Err(format!(
+                    "{text:?} is not a shard; use auto/N with a count N of at least 1, as in auto/32"
+                )),
+            };
+        }
+        text.parse().map(ShardSpec::Fixed).map_err(|error: String| {
+            format!("{error}, or auto (a Slurm array) or auto/N (an indexed job)")
+        })
+    }
+}
+
+impl ShardSpec {
+    /// The shard this process renders, reading the scheduler's variables through `variable`
+    /// (the environment) for `auto` and `auto/N`. The error names the variables it looked for.
+    pub fn resolve(&self, variable: impl Fn(&str) -> Option<String>) -> Result<Shard, String> {
+        let number = |name: &str| -> Result<Option<usize>, String> {
+            match variable(name) {
+                None => Ok(None),
+                Some(text) => text
+                    .trim()
+                    .parse()
+                    .map(Some)
+                    .map_err(|_| format!("{name} is {text:?}, not a whole number")),
+            }
+        };
+        let slurm = || -> Result<Option<(usize, usize)>, String> {
+            let Some(id) = number("SLURM_ARRAY_TASK_ID")? else {
+                return Ok(None);
+            };
+            let min = number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+            let step = number("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
+            let count = number("SLURM_ARRAY_TASK_COUNT")?;
+            let offset = id.checked_sub(min).filter(|offset| offset % step == 0);
+            match (offset, count) {
+                (Some(offset), Some(count)) => Ok(Some((offset / step, count))),
+                (Some(offset), None) => Ok(Some((offset / step, 0))),
+                (None, _) => Err(format!(
+                    "SLURM_ARRAY_TASK_ID {id} is not in the array {min}-...:{step}; --shard auto needs an array that is one range (--array=0-31 or 0-62:2); give --shard K/N otherwise"
+                )),
+            }
+        };
+        match *self {
+            ShardSpec::Fixed(shard) => Ok(shard),
+            ShardSpec::Auto => match slurm()? {
+                Some((index, count)) if count > 0 => Shard::new(index, count),
+                Some(_) => Err("--shard auto: SLURM_ARRAY_TASK_COUNT is not set; give --shard auto/N".to_owned()),
+                None if variable("JOB_COMPLETION_INDEX").is_some()
+                    || variable("AWS_BATCH_JOB_ARRAY_INDEX").is_some() =>
+                {
+                    Err("--shard auto takes the count from Slurm; an indexed job gives only the index, so give the count: --shard auto/N".to_owned())
+                }
+                None => Err(format!(
+                    "--shard auto found no job array: it reads SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_MIN and SLURM_ARRAY_TASK_COUNT, none of which is set (use --shard auto/N for {})",
+                    "JOB_COMPLETION_INDEX or AWS_BATCH_JOB_ARRAY_INDEX"
+                )),
+            },
+            ShardSpec::AutoOf(count) => {
+                let index = match number("JOB_COMPLETION_INDEX")? {
+                    Some(index) => Some(index),
+                    None => match number("AWS_BATCH_JOB_ARRAY_INDEX")? {
+                        Some(index) => Some(index),
+                        None => slurm()?.map(|(index, _)| index),
+                    },
+                };
+                match index {
+                    Some(index) => Shard::new(index, count),
+                    None => Err(format!(
+                        "--shard auto/{count} found no shard index: it reads {SHARD_VARIABLES}, and none is set"
+                    )),
+                }
+            }
         }
     }
 }
@@ -82,6 +185,74 @@ mod tests {
         ] {
             let error = text.parse::<Shard>().expect_err(text);
             assert!(error.contains(fragment), "{text:?}: {error}");
+        }
+    }
+
+    fn resolve(spec: &str, variables: &[(&str, &str)]) -> Result<Shard, String> {
+        let spec: ShardSpec = spec.parse()?;
+        spec.resolve(|name| {
+            variables
+                .iter()
+                .find(|(key, _)| *key == name)
+                .map(|(_, value)| (*value).to_owned())
+        })
+    }
+
+    #[test]
+    fn auto_takes_the_shard_from_the_scheduler() {
+        let slurm = [
+            ("SLURM_ARRAY_TASK_ID", "5"),
+            ("SLURM_ARRAY_TASK_MIN", "1"),
+            ("SLURM_ARRAY_TASK_COUNT", "32"),
+        ];
+        assert_eq!(resolve("auto", &slurm), Shard::new(4, 32));
+        let stepped = [
+            ("SLURM_ARRAY_TASK_ID", "6"),
+            ("SLURM_ARRAY_TASK_MIN", "0"),
+            ("SLURM_ARRAY_TASK_STEP", "2"),
+            ("SLURM_ARRAY_TASK_COUNT", "16"),
+        ];
+        assert_eq!(resolve("auto", &stepped), Shard::new(3, 16));
+        assert_eq!(
+            resolve("auto/8", &[("JOB_COMPLETION_INDEX", "7")]),
+            Shard::new(7, 8)
+        );
+        assert_eq!(
+            resolve("auto/8", &[("AWS_BATCH_JOB_ARRAY_INDEX", "0")]),
+            Shard::new(0, 8)
+        );
+        assert_eq!(resolve("auto/32", &slurm), Shard::new(4, 32));
+        assert_eq!(
+            resolve("3/4", &slurm),
+            Shard::new(3, 4),
+            "a fixed shard ignores them"
+        );
+    }
+
+    #[test]
+    fn auto_without_a_scheduler_names_what_it_looked_for() {
+        for (spec, variables, fragment) in [
+            ("auto", &[][..], "SLURM_ARRAY_TASK_ID"),
+            ("auto/4", &[], "JOB_COMPLETION_INDEX"),
+            ("auto/4", &[], "AWS_BATCH_JOB_ARRAY_INDEX"),
+            ("auto", &[("JOB_COMPLETION_INDEX", "1")], "--shard auto/N"),
+            ("auto/4", &[("JOB_COMPLETION_INDEX", "4")], "0-based"),
+            (
+                "auto/4",
+                &[("JOB_COMPLETION_INDEX", "x")],
+                "not a whole number",
+            ),
+            (
+                "auto",
+                &[("SLURM_ARRAY_TASK_ID", "3"), ("SLURM_ARRAY_TASK_MIN", "4")],
+                "one range",
+            ),
+        ] {
+            let error = resolve(spec, variables).expect_err(spec);
+            assert!(error.contains(fragment), "{spec} {variables:?}: {error}");
+        }
+        for text in ["auto/0", "auto/", "auto/x", "automatic"] {
+            assert!(text.parse::<ShardSpec>().is_err(), "{text}");
         }
     }
 

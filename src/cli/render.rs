@@ -10,15 +10,12 @@ use std::time::Instant;
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use raypack::batch::{self, FrameSpec, Input, Job, OutputPattern, Rendered, Shard};
+use raypack::batch::{self, FrameSpec, Input, Job, OutputPattern, Rendered, Shard, ShardSpec};
 use raypack::film;
 use raypack::render::{self, Backend, RenderStats};
 use raypack::scene::Scene;
 
-use super::{
-    built_in, check_output_folder, count, exit_on_signals, load_file, print, stop_on_signals,
-    OverrideArgs,
-};
+use super::{built_in, count, exit_on_signals, load_file, print, stop_on_signals, OverrideArgs};
 use crate::{usage, Failure};
 
 #[derive(clap::Args)]
@@ -26,15 +23,18 @@ pub struct RenderArgs {
     /// Scene files (TOML); default: the built-in copy of scenes/book/raytracer-05.toml.
     scenes: Vec<PathBuf>,
     /// Output image, or a pattern for many: {scene} is the scene file's stem, {frame} the frame
-    /// index, {frame:04} the same zero-padded; the format comes from the extension (.png, .ppm).
+    /// index, {frame:04}, #### or %04d the same zero-padded; the format comes from the extension
+    /// (.png, .ppm). Missing folders are created.
     #[arg(short, long, default_value = "render.png", value_parser = OutputPattern::parse)]
     output: OutputPattern,
     /// Frames of animated scenes to render: 7, 0-99, 0-99:5, 1,3,7-20:2 (default: all).
     #[arg(long, value_name = "SPEC", value_parser = FrameSpec::parse)]
     frames: Option<FrameSpec>,
     /// Render only shard K of N (0-based): every N-th image of the batch, starting at the K-th.
-    #[arg(long, value_name = "K/N", value_parser = str::parse::<Shard>)]
-    shard: Option<Shard>,
+    /// `auto` takes K and N from a Slurm job array; `auto/N` takes K from a Kubernetes Indexed
+    /// Job or an AWS Batch array job (or Slurm).
+    #[arg(long, value_name = "K/N|auto|auto/N", value_parser = str::parse::<ShardSpec>)]
+    shard: Option<ShardSpec>,
     /// Skip images whose output file exists (a rerun of a stopped batch renders the rest).
     #[arg(long)]
     skip_existing: bool,
@@ -50,9 +50,13 @@ pub struct RenderArgs {
     /// Tracing backend.
     #[arg(long, value_enum, default_value_t = BackendArg::Packet)]
     backend: BackendArg,
-    /// Print the figures of each image on stdout in this format.
+    /// Print one record per image on stdout in this format: rendered (with its figures),
+    /// skipped or failed (with the error).
     #[arg(long, value_enum)]
     stats: Option<StatsFormat>,
+    /// Print errors only: no summary, progress, notes or warnings (--stats still prints).
+    #[arg(short, long)]
+    quiet: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -74,8 +78,18 @@ impl From<BackendArg> for Backend {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum StatsFormat {
-    /// One JSON object per image.
+    /// JSON lines: one object per image, as its status is known.
     Json,
+}
+
+/// Creates `folder` and its parents where missing, before any time is spent tracing.
+fn create_output_folder(folder: &Path) -> Result<(), Failure> {
+    if folder.as_os_str().is_empty() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(folder).map_err(|e| {
+        anyhow::anyhow!("cannot create the output folder {}: {e}", folder.display()).into()
+    })
 }
 
 /// The batch's scenes: the files given, or the built-in scene. Each invalid file is a message.
@@ -98,6 +112,16 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
     // The format is checked before anything is loaded, on the pattern as written: its
     // placeholders come before the extension.
     film::Format::from_path(Path::new(args.output.as_str()))?;
+    let shard = args
+        .shard
+        .map(|spec| spec.resolve(|name| std::env::var(name).ok()))
+        .transpose()
+        .map_err(usage)?;
+    let note = |line: &str| {
+        if !args.quiet {
+            eprintln!("{line}");
+        }
+    };
     let (inputs, invalid) = load_inputs(&args.scenes);
     let invalid_count = invalid.len();
     let mut invalid = invalid.into_iter();
@@ -130,30 +154,39 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
         let scene = input.animation.scene();
         let warnings = scene.warnings().into_iter();
         for warning in warnings.chain(overrides.stretch_warning(scene)) {
-            eprintln!("raypack: warning: {}: {warning}", input.name);
+            note(&format!("raypack: warning: {}: {warning}", input.name));
         }
     }
     let planned = batch::plan(&inputs, args.frames.as_ref(), &args.output).map_err(usage)?;
     let single = args.scenes.len() <= 1 && planned.len() == 1;
     let planned_count = planned.len();
-    let mut jobs = match args.shard {
+    let jobs = match shard {
         Some(shard) => shard.select(planned),
         None => planned,
     };
     let selected = jobs.len();
-    if args.skip_existing {
-        jobs.retain(|job| !job.path.exists());
-    }
+    let (skipped, jobs): (Vec<Job>, Vec<Job>) = jobs
+        .into_iter()
+        .partition(|job| args.skip_existing && job.path.is_file());
     let folders: BTreeSet<&Path> = jobs.iter().filter_map(|job| job.path.parent()).collect();
     for folder in folders {
-        check_output_folder(folder)?;
+        create_output_folder(folder)?;
         let removed = film::partial::remove_dead(folder);
         if removed > 0 {
-            eprintln!(
+            note(&format!(
                 "raypack: removed {} that dead runs left in {}",
                 count(removed, "temporary file"),
                 folder.display()
-            );
+            ));
+        }
+    }
+    let events = args.stats.map(|StatsFormat::Json| Events {
+        inputs: &inputs,
+        shard,
+    });
+    if let Some(events) = &events {
+        for job in &skipped {
+            events.print(job, "skipped", serde_json::Map::new());
         }
     }
     let settings = batch::Settings {
@@ -169,7 +202,14 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
     };
     let (summary, threads, failures) = render::with_threads(args.threads, || {
         let threads = rayon::current_num_threads();
-        let reporter = Reporter::new(&inputs, &settings, threads, args.stats, single, jobs.len());
+        let reporter = Reporter::new(
+            &settings,
+            threads,
+            events.as_ref(),
+            single,
+            args.quiet,
+            jobs.len(),
+        );
         let summary = batch::run(&inputs, &jobs, &settings, &stop, &|rendered| {
             reporter.report(rendered)
         });
@@ -191,18 +231,15 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
             summary.mrays_per_second(),
             count(threads, "thread"),
         );
-        if let Some(shard) = &args.shard {
+        if let Some(shard) = &shard {
             line.push_str(&format!(
                 "; shard {shard} has {selected} of the batch's {planned_count}"
             ));
         }
         if args.skip_existing {
-            line.push_str(&format!(
-                "; {} skipped, already written",
-                selected - jobs.len()
-            ));
+            line.push_str(&format!("; {} skipped, already written", skipped.len()));
         }
-        eprintln!("{line}");
+        note(&line);
     }
     if let Some(signal) = stop.requested() {
         let name = match signal {
@@ -233,8 +270,9 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
     match failures.len() {
         0 => Ok(()),
         1 if single => Err(anyhow::anyhow!("{}", failures[0]).into()),
-        count => Err(anyhow::anyhow!(
-            "{count} images could not be written:\n  {}",
+        failed => Err(anyhow::anyhow!(
+            "{} could not be written:\n  {}",
+            count(failed, "image"),
             failures.join("\n  ")
         )
         .into()),
@@ -242,14 +280,14 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
 }
 
 /// Progress and figures of a run, from whichever worker finishes an image: the one-line
-/// summary for a single image; a bar on a terminal, plain lines in a log otherwise; and JSON
-/// lines on stdout with `--stats json`.
+/// summary for a single image; a bar on a terminal, plain lines in a log otherwise (none of
+/// them with `--quiet`); and the event records of `--stats json`.
 struct Reporter<'a> {
-    inputs: &'a [Input],
     backend: Backend,
     threads: usize,
-    stats: Option<StatsFormat>,
+    events: Option<&'a Events<'a>>,
     single: bool,
+    quiet: bool,
     bar: Option<ProgressBar>,
     total: usize,
     done: AtomicUsize,
@@ -260,25 +298,25 @@ struct Reporter<'a> {
 
 impl<'a> Reporter<'a> {
     fn new(
-        inputs: &'a [Input],
         settings: &batch::Settings,
         threads: usize,
-        stats: Option<StatsFormat>,
+        events: Option<&'a Events<'a>>,
         single: bool,
+        quiet: bool,
         total: usize,
     ) -> Reporter<'a> {
-        let bar = (!single && std::io::stderr().is_terminal()).then(|| {
+        let bar = (!single && !quiet && std::io::stderr().is_terminal()).then(|| {
             let style =
                 ProgressStyle::with_template("{wide_bar} {pos}/{len} images, ETA {eta}, {msg}")
                     .unwrap_or_else(|_| ProgressStyle::default_bar());
             ProgressBar::new(total as u64).with_style(style)
         });
         Reporter {
-            inputs,
             backend: settings.backend,
             threads,
-            stats,
+            events,
             single,
+            quiet,
             bar,
             total,
             done: AtomicUsize::new(0),
@@ -297,6 +335,11 @@ impl<'a> Reporter<'a> {
         } = rendered;
         if let Err(error) = written {
             let message = format!("{error}");
+            if let Some(events) = self.events {
+                let mut fields = serde_json::Map::new();
+                fields.insert("error".to_owned(), message.clone().into());
+                events.print(job, "failed", fields);
+            }
             // A single image's failure is the command's own error, printed once by main.
             if !self.single {
                 self.println(&format!("raypack: {message}"));
@@ -307,8 +350,15 @@ impl<'a> Reporter<'a> {
                 .push(message);
             return;
         }
+        if let Some(events) = self.events {
+            let figures = figures_json(scene, self.backend, self.threads, &stats);
+            events.print(job, "rendered", figures);
+        }
         let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
         let rays = self.rays.fetch_add(stats.rays.total(), Ordering::Relaxed) + stats.rays.total();
+        if self.quiet {
+            return;
+        }
         let elapsed = self.start.elapsed().as_secs_f64().max(1e-9);
         let summary = summary_line(&job.path, scene, self.backend, self.threads, &stats);
         if self.single {
@@ -319,11 +369,6 @@ impl<'a> Reporter<'a> {
         } else {
             let eta = elapsed / done as f64 * (self.total - done) as f64;
             eprintln!("[{done}/{}] {summary}; ETA {eta:.0} s", self.total);
-        }
-        if let Some(StatsFormat::Json) = self.stats {
-            let name = &self.inputs[job.input].name;
-            let record = stats_json(name, job, scene, self.backend, self.threads, &stats);
-            print(&format!("{record}\n"));
         }
     }
 
@@ -338,6 +383,30 @@ impl<'a> Reporter<'a> {
         if let Some(bar) = &self.bar {
             bar.finish_and_clear();
         }
+    }
+}
+
+/// `--stats json`: one JSON line per image on stdout, as each is rendered, skipped or failed.
+struct Events<'a> {
+    inputs: &'a [Input],
+    shard: Option<Shard>,
+}
+
+impl Events<'_> {
+    /// The record of `job` with `status` and the `fields` that status has.
+    fn print(&self, job: &Job, status: &str, fields: serde_json::Map<String, serde_json::Value>) {
+        let mut record = serde_json::json!({
+            "status": status,
+            "scene": self.inputs[job.input].name,
+            "frame": job.frame,
+            "path": job.path.display().to_string(),
+            "shard": self.shard.map(|shard| shard.to_string()),
+            "timestamp": rfc3339_utc(std::time::SystemTime::now()),
+        });
+        if let Some(record) = record.as_object_mut() {
+            record.extend(fields);
+        }
+        print(&format!("{record}\n"));
     }
 }
 
@@ -373,30 +442,62 @@ fn simd_of(backend: Backend) -> &'static str {
     }
 }
 
-fn stats_json(
-    name: &str,
-    job: &Job,
+/// The figures of a rendered image, for its event record.
+fn figures_json(
     scene: &Scene,
     backend: Backend,
     threads: usize,
     stats: &RenderStats,
-) -> serde_json::Value {
-    serde_json::json!({
-        "scene": name,
-        "frame": job.frame,
-        "path": job.path.display().to_string(),
-        "width": scene.render.width,
-        "height": scene.render.height,
-        "recursion_depth": scene.render.recursion_depth,
-        "backend": backend.name(),
-        "simd": simd_of(backend),
-        "threads": threads,
-        "seconds": stats.elapsed.as_secs_f64(),
-        "rays_primary": stats.rays.primary,
-        "rays_shadow": stats.rays.shadow,
-        "rays_reflection": stats.rays.reflection,
-        "mrays_per_s": stats.mrays_per_second(),
-    })
+) -> serde_json::Map<String, serde_json::Value> {
+    use serde_json::json;
+    [
+        ("width", json!(scene.render.width)),
+        ("height", json!(scene.render.height)),
+        ("recursion_depth", json!(scene.render.recursion_depth)),
+        ("backend", json!(backend.name())),
+        ("simd", json!(simd_of(backend))),
+        ("threads", json!(threads)),
+        ("seconds", json!(stats.elapsed.as_secs_f64())),
+        ("rays_primary", json!(stats.rays.primary)),
+        ("rays_shadow", json!(stats.rays.shadow)),
+        ("rays_reflection", json!(stats.rays.reflection)),
+        ("mrays_per_s", json!(stats.mrays_per_second())),
+    ]
+    .into_iter()
+    .map(|(key, value)| (key.to_owned(), value))
+    .collect()
+}
+
+/// `time` as RFC 3339 in UTC with milliseconds, `2026-12-16T04:10:00.123Z`.
+fn rfc3339_utc(time: std::time::SystemTime) -> String {
+    let since_epoch = time
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    let seconds = since_epoch.as_secs();
+    let (days, of_day) = (seconds / 86_400, seconds % 86_400);
+    // Days to a civil date (Howard Hinnant's days_from_civil, inverted), in the proleptic
+    // Gregorian calendar; eras of 400 years are 146097 days.
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let day_of_era = z.rem_euclid(146_097);
+    let year_of_era =
+        (day_of_era - day_of_era / 1460 + day_of_era / 36_524 - day_of_era / 146_096) / 365;
+    let day_of_year = day_of_era - (365 * year_of_era + year_of_era / 4 - year_of_era / 100);
+    let month_index = (5 * day_of_year + 2) / 153;
+    let day = day_of_year - (153 * month_index + 2) / 5 + 1;
+    let month = if month_index < 10 {
+        month_index + 3
+    } else {
+        month_index - 9
+    };
+    let year = year_of_era + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}.{:03}Z",
+        of_day / 3600,
+        of_day / 60 % 60,
+        of_day % 60,
+        since_epoch.subsec_millis()
+    )
 }
 
 /// `--threads`: 0 (one per core) up to the driver's limit.
@@ -410,4 +511,22 @@ fn thread_count_arg(text: &str) -> Result<usize, String> {
                 render::MAX_THREADS
             )
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rfc3339_utc;
+    use std::time::{Duration, UNIX_EPOCH};
+
+    #[test]
+    fn timestamps_are_rfc3339_in_utc() {
+        let at = |seconds: u64, millis: u64| {
+            rfc3339_utc(UNIX_EPOCH + Duration::from_secs(seconds) + Duration::from_millis(millis))
+        };
+        assert_eq!(at(0, 0), "1970-01-01T00:00:00.000Z");
+        // `date -u -d @951782400`: the leap day of 2000, a year divisible by 400.
+        assert_eq!(at(951_782_400, 5), "2000-02-29T00:00:00.005Z");
+        assert_eq!(at(1_700_000_000, 999), "2023-11-14T22:13:20.999Z");
+        assert_eq!(at(4_102_444_799, 0), "2099-12-31T23:59:59.000Z");
+    }
 }
