@@ -1,5 +1,7 @@
 //! The f32 framebuffer, its 8-bit image, atomic PNG/PPM output, and image comparison.
 
+pub mod partial;
+
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
@@ -87,19 +89,17 @@ impl Format {
 
 /// Writes `image` to `path` in the format its extension names. The bytes go to a temporary file
 /// in the same folder that is renamed into place only when complete, so a failed or interrupted
-/// write never leaves a partial image, nor clobbers an earlier one.
+/// write never leaves a partial image, nor clobbers an earlier one. The image is created with
+/// mode 0666 less the umask, like any file a program creates, so that others sharing a
+/// volume can read it (whatever the mode of a file it replaces).
 pub fn write_image(image: &RgbImage, path: &Path) -> Result<()> {
     let format = Format::from_path(path)?;
     let folder = match path.parent() {
         Some(parent) if !parent.as_os_str().is_empty() => parent,
         _ => Path::new("."),
     };
-    let temporary = tempfile::Builder::new()
-        .prefix(".raypack-")
-        .suffix(".partial")
-        .tempfile_in(folder)
-        .map_err(|e| Error::io(folder, e))?;
-    let mut writer = BufWriter::new(temporary.as_file());
+    let temporary = partial::Partial::create_in(folder).map_err(|e| Error::io(folder, e))?;
+    let mut writer = BufWriter::new(temporary.file());
     let (width, height) = image.dimensions();
     let encoded = match format {
         Format::Png => image::codecs::png::PngEncoder::new(&mut writer).write_image(
@@ -125,24 +125,32 @@ pub fn write_image(image: &RgbImage, path: &Path) -> Result<()> {
     })?;
     writer.flush().map_err(|e| Error::io(path, e))?;
     drop(writer);
-    temporary
-        .persist(path)
-        .map_err(|e| Error::io(path, e.error))?;
-    Ok(())
+    temporary.persist(path).map_err(|e| Error::io(path, e))
 }
 
-/// Reads a PNG or PPM image as 8-bit RGB.
+/// Reads a PNG or PPM image as 8-bit RGB, up to the largest size raypack renders.
 pub fn read_image(path: &Path) -> Result<RgbImage> {
-    let image = image::ImageReader::open(path)
+    let mut reader = image::ImageReader::open(path)
         .map_err(|e| Error::io(path, e))?
         .with_guessed_format()
-        .map_err(|e| Error::io(path, e))?
-        .decode()
-        .map_err(|source| Error::Image {
-            path: path.to_owned(),
-            source,
-        })?;
+        .map_err(|e| Error::io(path, e))?;
+    reader.limits(decoder_limits());
+    let image = reader.decode().map_err(|source| Error::Image {
+        path: path.to_owned(),
+        source,
+    })?;
     Ok(image.to_rgb8())
+}
+
+/// What the decoder may allocate: any image up to the size raypack renders (the decoder's
+/// default, 512 MiB, is less than the 768 MiB of an RGB image at the pixel cap), and no more.
+fn decoder_limits() -> image::Limits {
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(crate::scene::MAX_SIDE);
+    limits.max_image_height = Some(crate::scene::MAX_SIDE);
+    // 4 bytes a pixel, so an RGBA image (of another program) at the cap decodes too.
+    limits.max_alloc = Some(crate::scene::MAX_PIXELS * 4);
+    limits
 }
 
 /// How two images of the same size differ.

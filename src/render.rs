@@ -125,7 +125,15 @@ pub fn build(scene: &Scene, accel: Accel) -> (Bvh, AccelStats) {
 
 /// Renders `scene` with `backend` through `accel` on the current rayon pool (see
 /// [`with_threads`]).
+///
+/// # Panics
+///
+/// If the scene breaks a rule of [`Scene::validate`] (the loader's scenes never do): tracing it
+/// could overflow the stack or produce garbage.
 pub fn render(scene: &Scene, backend: Backend, accel: Accel) -> (Framebuffer, RenderStats) {
+    if let Err(error) = scene.validate() {
+        panic!("render: invalid scene: {error}");
+    }
     let (bvh, accel) = build(scene, accel);
     let (film, rays, elapsed) = match backend {
         Backend::Scalar => {

@@ -241,3 +241,44 @@ fn sigint_stops_the_batch_with_only_whole_images_written() {
         assert!(image.is_ok(), "{name} does not decode");
     }
 }
+
+#[test]
+fn a_huge_frame_list_is_refused_without_expanding_it() {
+    let dir = TempDir::new().unwrap();
+    // 18 KB of items that each select a million frames.
+    let spec = vec!["0-999999"; 2000].join(",");
+    let output = raypack(
+        dir.path(),
+        &["render", ORBIT, "--frames", &spec, "-o", "{frame}.png"],
+    );
+    assert_exit(&output, 2);
+    assert!(
+        stderr(&output).contains("selects frame 999999, but the scene has frames 0 to 63"),
+        "{}",
+        stderr(&output)
+    );
+}
+
+#[test]
+fn a_scene_stem_that_would_leave_the_output_folder_is_refused() {
+    let dir = TempDir::new().unwrap();
+    std::fs::create_dir(dir.path().join("out")).unwrap();
+    let dots = scene(dir.path(), "...toml", "");
+    let output = raypack(
+        dir.path(),
+        &["render", dots.to_str().unwrap(), "-o", "out/{scene}.png"],
+    );
+    assert_exit(&output, 2);
+    assert!(
+        stderr(&output).contains("would leave the output folder"),
+        "{}",
+        stderr(&output)
+    );
+    assert!(!dir.path().join("..png").exists() && !dir.path().join("out/..png").exists());
+    // Without {scene} the stem does not matter.
+    let output = raypack(
+        dir.path(),
+        &["render", dots.to_str().unwrap(), "-o", "out/x.png"],
+    );
+    assert_exit(&output, 0);
+}

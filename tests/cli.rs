@@ -162,11 +162,30 @@ fn usage_errors_exit_2() {
 }
 
 #[test]
-fn a_missing_output_folder_fails_before_tracing() {
+fn missing_output_folders_are_created_and_one_that_cannot_be_fails_before_tracing() {
     let dir = tempfile::tempdir().unwrap();
-    let out = raypack(&["render", "-o", "no/such/folder/x.png"], dir.path());
+    let out = raypack(
+        &[
+            "render",
+            "-o",
+            "new/nested/x.png",
+            "--width",
+            "8",
+            "--height",
+            "6",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(dir.path().join("new/nested/x.png").is_file());
+    std::fs::write(dir.path().join("file"), b"not a folder").unwrap();
+    let out = raypack(&["render", "-o", "file/sub/x.png"], dir.path());
     assert_eq!(out.status.code(), Some(1));
-    assert!(stderr(&out).contains("does not exist"), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("cannot create the output folder file/sub"),
+        "{}",
+        stderr(&out)
+    );
     assert!(!stderr(&out).contains("Mrays/s"), "nothing was traced");
 }
 
@@ -242,4 +261,210 @@ fn help_documents_the_exit_codes() {
     let out = raypack(&["render", "--help"], Path::new("."));
     let help = String::from_utf8_lossy(&out.stdout);
     assert!(help.contains("3 invalid scene"), "{help}");
+}
+
+/// Runs `raypack ARGS` with its stdout a pipe that is already closed, as `| head -1` leaves it.
+fn with_closed_stdout(args: &[&str], dir: &Path) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_raypack"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn a_closed_stdout_changes_neither_the_work_nor_the_exit_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let small = ["--width", "8", "--height", "6"];
+    let out = raypack(
+        &[&["render", "-o", "a.png"][..], &small].concat(),
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let diff = with_closed_stdout(&["diff", "a.png", "a.png"], dir.path());
+    assert_eq!(diff.status.code(), Some(0), "{}", stderr(&diff));
+    assert!(!stderr(&diff).contains("panicked"), "{}", stderr(&diff));
+    let limit = with_closed_stdout(&["diff", "a.png", "a.png", "--max-diff", "0"], dir.path());
+    assert_eq!(limit.status.code(), Some(0), "{}", stderr(&limit));
+
+    let args = [&["render", "-o", "b.png", "--stats", "json"][..], &small].concat();
+    let render = with_closed_stdout(&args, dir.path());
+    assert_eq!(render.status.code(), Some(0), "{}", stderr(&render));
+    assert!(dir.path().join("b.png").exists());
+    let orbit = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/animation/orbit.toml");
+    let batch = [
+        orbit,
+        "-o",
+        "{frame}.png",
+        "--frames",
+        "0-3",
+        "--stats",
+        "json",
+    ];
+    let render = with_closed_stdout(&[&["render"][..], &batch, &small].concat(), dir.path());
+    assert_eq!(render.status.code(), Some(0), "{}", stderr(&render));
+    assert!((0..4).all(|frame| dir.path().join(format!("{frame}.png")).exists()));
+
+    let bench = [
+        "bench",
+        "--runs",
+        "1",
+        "--warmup",
+        "0",
+        "--threads",
+        "1",
+        "--no-replay",
+    ];
+    let bench = with_closed_stdout(&[&bench[..], &small].concat(), dir.path());
+    assert_eq!(bench.status.code(), Some(0), "{}", stderr(&bench));
+}
+
+#[test]
+fn diff_reads_images_up_to_the_size_raypack_writes() {
+    let dir = tempfile::tempdir().unwrap();
+    // Headers only: the decoder's limits are checked before any pixel is read.
+    std::fs::write(dir.path().join("cap.ppm"), b"P6\n16384 16384\n255\n").unwrap();
+    std::fs::write(dir.path().join("over.ppm"), b"P6\n32769 1\n255\n").unwrap();
+    let out = raypack(&["diff", "cap.ppm", "cap.ppm"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    let message = stderr(&out);
+    assert!(message.contains("cap.ppm"), "{message}");
+    assert!(!message.to_lowercase().contains("limit"), "{message}");
+    let out = raypack(&["diff", "over.ppm", "over.ppm"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("limit"), "{}", stderr(&out));
+}
+
+#[test]
+fn diff_limits_must_be_numbers_in_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let image = image::RgbImage::new(2, 2);
+    image.save(dir.path().join("a.png")).unwrap();
+    for value in ["nan", "NaN", "inf", "-inf", "-1", "100.5", "1e3", "x"] {
+        let limit = format!("--min-identical={value}");
+        let out = raypack(&["diff", "a.png", "a.png", &limit], dir.path());
+        assert_eq!(out.status.code(), Some(2), "{value}: {}", stderr(&out));
+        assert!(
+            stderr(&out).contains("0 to 100"),
+            "{value}: {}",
+            stderr(&out)
+        );
+    }
+    for value in ["0", "100", "99.99"] {
+        let out = raypack(
+            &["diff", "a.png", "a.png", "--min-identical", value],
+            dir.path(),
+        );
+        assert_eq!(out.status.code(), Some(0), "{value}: {}", stderr(&out));
+    }
+}
+
+#[test]
+fn messages_say_each_thing_once_and_plainly() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("folder.png")).unwrap();
+    // The cause of an I/O error once, not twice.
+    let out = raypack(&["diff", "folder.png", "folder.png"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    let message = stderr(&out);
+    assert_eq!(message.matches("os error 21").count(), 1, "{message}");
+    // The pattern as written, not a stand-in for its placeholders.
+    let out = raypack(&["render", "-o", "out/{scene}.gif"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("out/{scene}.gif: unsupported image format"),
+        "{}",
+        stderr(&out)
+    );
+    // A lone frame item is quoted once, by the command line.
+    let out = raypack(&["render", "--frames", "9-2"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(stderr(&out).matches("9-2").count(), 1, "{}", stderr(&out));
+    // One sphere, one light.
+    std::fs::write(dir.path().join("one.toml"), SMALL_SCENE).unwrap();
+    let out = raypack(&["check", "one.toml"], dir.path());
+    assert!(
+        stderr(&out).contains("(20x10, 1 sphere, 1 light)"),
+        "{}",
+        stderr(&out)
+    );
+    // An unknown key is cut short like a value.
+    let long_key = "k".repeat(10_000_000);
+    std::fs::write(
+        dir.path().join("key.toml"),
+        format!("[render]\n{long_key} = 1\n"),
+    )
+    .unwrap();
+    let out = raypack(&["check", "key.toml"], dir.path());
+    assert_eq!(out.status.code(), Some(3));
+    assert!(out.stderr.len() < 1000, "{} bytes", out.stderr.len());
+    assert!(
+        stderr(&out).contains("kkk ..."),
+        "{}",
+        &stderr(&out)[..200.min(out.stderr.len())]
+    );
+}
+
+#[test]
+fn a_write_error_names_the_folder_not_a_temporary_file() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("file"), b"not a folder").unwrap();
+    let image = image::RgbImage::new(2, 2);
+    let error = raypack::film::write_image(&image, &dir.path().join("file/x.png")).unwrap_err();
+    let message = error.to_string();
+    assert!(message.contains("file"), "{message}");
+    assert!(!message.contains(".raypack-"), "{message}");
+}
+
+#[test]
+fn likely_mistakes_in_valid_scenes_are_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let fractions = SMALL_SCENE.replace("[255, 0, 0]", "[1, 0, 0]");
+    std::fs::write(dir.path().join("fractions.toml"), fractions).unwrap();
+    let out = raypack(&["render", "fractions.toml", "-o", "a.png"], dir.path());
+    assert!(out.status.success());
+    assert!(
+        stderr(&out).contains("warning: fractions.toml: every colour is at most 1"),
+        "{}",
+        stderr(&out)
+    );
+
+    let square = format!("{SMALL_SCENE}\n[camera]\nviewport = [2, 1]\n");
+    std::fs::write(dir.path().join("viewport.toml"), square).unwrap();
+    let stretched = ["render", "viewport.toml", "-o", "b.png", "--width", "10"];
+    let out = raypack(&stretched, dir.path());
+    assert!(out.status.success());
+    assert!(
+        stderr(&out).contains("warning: viewport.toml: the image is 10x10"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(stderr(&out).contains("stretched"), "{}", stderr(&out));
+    // The scene's own aspect, or no explicit viewport: no warning.
+    for args in [
+        &[
+            "render",
+            "viewport.toml",
+            "-o",
+            "c.png",
+            "--width",
+            "40",
+            "--height",
+            "20",
+        ][..],
+        &["render", "one.toml", "-o", "d.png", "--width", "10"],
+    ] {
+        std::fs::write(dir.path().join("one.toml"), SMALL_SCENE).unwrap();
+        let out = raypack(args, dir.path());
+        assert!(out.status.success(), "{}", stderr(&out));
+        assert!(
+            !stderr(&out).contains("warning"),
+            "{args:?}: {}",
+            stderr(&out)
+        );
+    }
 }

@@ -14,7 +14,7 @@ pub mod shard;
 
 pub use frames::FrameSpec;
 pub use pattern::OutputPattern;
-pub use shard::Shard;
+pub use shard::{Shard, ShardSpec};
 
 pub use crate::stop::Stop;
 
@@ -54,38 +54,66 @@ pub struct Job {
     pub path: PathBuf,
 }
 
+/// The most images one batch may hold, all shards together: a million frames of each of four
+/// scenes. Past this the list of images alone takes gigabytes; split the batch.
+pub const MAX_BATCH_IMAGES: u64 = 4 * crate::scene::MAX_FRAMES as u64;
+
 /// Every image of `inputs`: each scene's `frames` (all of its frames when `None`), named by
-/// `pattern`. Refuses a selection past a scene's last frame, and names that would collide.
+/// `pattern`. Refuses a selection past a scene's last frame, a batch of more than
+/// [`MAX_BATCH_IMAGES`] (before listing it), and names that would collide.
 pub fn plan(
     inputs: &[Input],
     frames: Option<&FrameSpec>,
     pattern: &OutputPattern,
 ) -> Result<Vec<Job>, String> {
-    let selected = frames.map(FrameSpec::expand);
-    let mut jobs = Vec::new();
-    for (index, input) in inputs.iter().enumerate() {
-        let count = input.animation.frames();
-        let frames = match &selected {
-            Some(frames) => match frames.last() {
-                Some(&last) if last >= count => {
-                    return Err(format!(
-                        "{}: --frames selects frame {last}, but the scene has {}",
-                        input.name,
-                        match count {
-                            1 => "only frame 0 (it has no [animation])".to_owned(),
-                            _ => format!("frames 0 to {}", count - 1),
-                        }
-                    ));
+    let selected = frames.map(|spec| (spec.last(), spec.frames()));
+    if let Some((last, _)) = &selected {
+        if let Some(input) = inputs
+            .iter()
+            .find(|input| *last >= input.animation.frames())
+        {
+            let count = input.animation.frames();
+            return Err(format!(
+                "{}: --frames selects frame {last}, but the scene has {}",
+                input.name,
+                match count {
+                    1 => "only frame 0 (it has no [animation])".to_owned(),
+                    _ => format!("frames 0 to {}", count - 1),
                 }
-                _ => frames.clone(),
-            },
-            None => (0..count).collect(),
-        };
-        jobs.extend(frames.into_iter().map(|frame| Job {
+            ));
+        }
+    }
+    let images: u64 = inputs
+        .iter()
+        .map(|input| match &selected {
+            Some((_, frames)) => frames.len() as u64,
+            None => u64::from(input.animation.frames()),
+        })
+        .sum();
+    if images > MAX_BATCH_IMAGES {
+        return Err(format!(
+            "the batch has {images} images, more than the {MAX_BATCH_IMAGES} one batch may hold; split it into several runs"
+        ));
+    }
+    let mut jobs = Vec::with_capacity(images as usize);
+    for (index, input) in inputs.iter().enumerate() {
+        let job = |frame| Job {
             input: index,
             frame,
             path: pattern.path(&input.stem, frame),
-        }));
+        };
+        match &selected {
+            Some((_, frames)) => jobs.extend(frames.iter().map(job)),
+            None => jobs.extend((0..input.animation.frames()).map(job)),
+        }
+    }
+    if pattern.has_scene() {
+        if let Some(input) = inputs.iter().find(|input| !usable_stem(&input.stem)) {
+            return Err(format!(
+                "{}: the file name makes {{scene}} {:?}, which would leave the output folder; rename the file",
+                input.name, input.stem
+            ));
+        }
     }
     if inputs.len() > 1 && !pattern.has_scene() {
         return Err(format!(
@@ -104,7 +132,7 @@ pub fn plan(
     for job in &jobs {
         if let Some(first) = owners.insert(&job.path, job) {
             return Err(format!(
-                "{} frame {} and {} frame {} would both be written to {}; scenes with the same file name need the folder in the pattern or distinct names",
+                "{} frame {} and {} frame {} would both be written to {}; {{scene}} is the file name without its folder, so scenes with the same file name need distinct names (or separate runs)",
                 inputs[first.input].name,
                 first.frame,
                 inputs[job.input].name,
@@ -114,6 +142,12 @@ pub fn plan(
         }
     }
     Ok(jobs)
+}
+
+/// Whether a scene's file stem can stand for `{scene}` in a path: one name, not `.` or `..`
+/// (`...toml` has the stem `..`) and no separator.
+fn usable_stem(stem: &str) -> bool {
+    !matches!(stem, "" | "." | "..") && !stem.contains(['/', '\\'])
 }
 
 /// How to render every image of a batch.
@@ -276,6 +310,13 @@ mod tests {
         assert!(refused(&[input("a", 1)], Some("1"), "x.png").contains("only frame 0"));
         let twins = [input("a", 1), input("a", 1)];
         assert!(refused(&twins, None, "{scene}.png").contains("both be written to a.png"));
+        let dots = Input {
+            stem: "..".to_owned(),
+            ..input("...", 1)
+        };
+        assert!(refused(&[dots], None, "out/{scene}.png").contains("would leave the output folder"));
+        let long: Vec<Input> = (0..5).map(|_| input("a", 1_000_000)).collect();
+        assert!(refused(&long, None, "{scene}{frame}.png").contains("more than the 4000000"));
         let pattern = OutputPattern::parse("x.png").unwrap();
         assert!(plan(
             &[input("a", 2)],

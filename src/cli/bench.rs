@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use raypack::bench::{self, progress::Progress, sweep};
 
 use super::generate::LayoutArg;
-use super::{built_in, check_output_folder, load_file, stop_on_signals, OverrideArgs};
+use super::{built_in, check_output_folder, load_file, print, stop_on_signals, OverrideArgs};
 use crate::{usage, Failure};
 
 #[derive(clap::Args)]
@@ -124,7 +124,7 @@ pub fn run(args: BenchArgs) -> Result<(), Failure> {
     let mut progress = Progress::new(plan.steps(&schedule), std::io::stderr().is_terminal());
     let report = plan.run(&schedule, stop.flag(), &mut progress)?;
 
-    print!("{}", bench::report::render(&report));
+    print(&bench::report::render(&report));
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report)
             .map_err(|e| anyhow::anyhow!("cannot encode the report: {e}"))?;

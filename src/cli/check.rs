@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use raypack::scene::{self, Loaded};
 
+use super::count;
 use crate::Failure;
 
 #[derive(clap::Args)]
@@ -32,12 +33,12 @@ pub fn run(args: &CheckArgs) -> Result<(), Failure> {
             }
         }
     }
-    let count = invalid.len();
+    let invalid_count = invalid.len();
     match invalid.into_iter().next() {
         // Each message is printed above; the exit code is the first failure's.
         Some(first) => Err(Failure {
             code: Failure::from(first).code,
-            error: anyhow::anyhow!("{count} of {} scenes are invalid", scenes.len()),
+            error: anyhow::anyhow!("{invalid_count} of {} scenes are invalid", scenes.len()),
         }),
         None => Ok(()),
     }
@@ -50,7 +51,7 @@ fn contents(loaded: &Loaded) -> String {
         "{}x{}, {}",
         scene.render.width,
         scene.render.height,
-        counted(scene.spheres.len(), "sphere")
+        count(scene.spheres.len(), "sphere")
     );
     // Where they come from, when a sphere file gave any of them.
     if let [_, _, ..] = loaded.sources.as_slice() {
@@ -63,15 +64,8 @@ fn contents(loaded: &Loaded) -> String {
     }
     text += &format!(
         ", {}, {}",
-        counted(scene.lights.len(), "light"),
-        counted(loaded.animation.frames() as usize, "frame")
+        count(scene.lights.len(), "light"),
+        count(loaded.animation.frames() as usize, "frame")
     );
     text
-}
-
-fn counted(count: usize, thing: &str) -> String {
-    match count {
-        1 => format!("1 {thing}"),
-        _ => format!("{count} {thing}s"),
-    }
 }

@@ -6,6 +6,7 @@ use std::path::{Component, Path, PathBuf};
 
 use clap::ValueEnum;
 
+use raypack::film::partial::Partial;
 use raypack::scene::{self, random::Layout, write, Scene};
 
 use super::OverrideArgs;
@@ -80,7 +81,7 @@ pub fn run(args: &GenerateArgs) -> Result<(), Failure> {
     let toml = written(&args.output, |out| out.write_all(text.as_bytes()))?;
     for (file, path) in ply.into_iter().chain([(toml, &args.output)]) {
         file.persist(path)
-            .map_err(|e| anyhow::anyhow!("{}: cannot write: {}", path.display(), e.error))?;
+            .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", path.display()))?;
     }
     eprintln!("{}", summary(&scene, &args.output, args.ply.as_deref()));
     Ok(())
@@ -110,19 +111,16 @@ fn folder(path: &Path) -> &Path {
 fn written(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<&std::fs::File>) -> std::io::Result<()>,
-) -> Result<tempfile::NamedTempFile, Failure> {
+) -> Result<Partial, Failure> {
     let failed = |e: std::io::Error| anyhow::anyhow!("{}: cannot write: {e}", path.display());
     let dir = folder(path);
     if !dir.is_dir() {
         return Err(anyhow::anyhow!("the output folder {} does not exist", dir.display()).into());
     }
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(".raypack-").suffix(".partial");
-    // Readable by others as the umask allows, like any file a tool creates.
-    #[cfg(unix)]
-    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
-    let file = builder.tempfile_in(dir).map_err(failed)?;
-    let mut out = BufWriter::with_capacity(1 << 20, file.as_file());
+    // Readable by others as the umask allows, like any file a tool creates, and removed if a
+    // signal stops the command.
+    let file = Partial::create_in(dir).map_err(failed)?;
+    let mut out = BufWriter::with_capacity(1 << 20, file.file());
     write(&mut out).and_then(|()| out.flush()).map_err(failed)?;
     drop(out);
     Ok(file)

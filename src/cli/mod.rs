@@ -88,7 +88,31 @@ pub fn check_output_folder(folder: &Path) -> Result<(), Failure> {
     }
 }
 
+/// "1 sphere", "3 spheres": a count and its noun, for messages.
+pub fn count(number: usize, noun: &str) -> String {
+    format!("{number} {noun}{}", if number == 1 { "" } else { "s" })
+}
+
+/// Writes `text` to stdout. A closed stdout (`raypack diff a b | head -1`) is no failure of the
+/// command: what it does and its exit code stay the same, and the output is dropped.
+pub fn print(text: &str) {
+    use std::io::Write;
+    let mut stdout = std::io::stdout().lock();
+    let _ = stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush());
+}
+
 /// A stop that SIGINT and SIGTERM request, for work that keeps what finished.
 pub fn stop_on_signals() -> Result<Stop, Failure> {
-    Stop::on_signals().map_err(|e| anyhow::anyhow!("cannot handle signals: {e}").into())
+    signal_failure(Stop::on_signals())
+}
+
+/// SIGINT and SIGTERM end the process at once (removing temporary files), for a single image.
+pub fn exit_on_signals() -> Result<Stop, Failure> {
+    signal_failure(Stop::exit_on_signals())
+}
+
+fn signal_failure(stop: std::io::Result<Stop>) -> Result<Stop, Failure> {
+    stop.map_err(|e| anyhow::anyhow!("cannot handle signals: {e}").into())
 }

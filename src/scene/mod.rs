@@ -10,6 +10,7 @@ mod camera;
 pub mod load;
 pub mod ply;
 pub mod random;
+mod validate;
 pub mod write;
 
 pub use animation::{Animation, MAX_FRAMES};
