@@ -388,7 +388,7 @@ fn messages_say_each_thing_once_and_plainly() {
     std::fs::write(dir.path().join("one.toml"), SMALL_SCENE).unwrap();
     let out = raypack(&["check", "one.toml"], dir.path());
     assert!(
-        stderr(&out).contains("(20x10, 1 sphere, 1 light)"),
+        stderr(&out).contains("ok: 20x10, 1 sphere, 1 light, 1 frame;"),
         "{}",
         stderr(&out)
     );
