@@ -211,6 +211,15 @@ fn refits_make_the_tree_costlier_and_a_rebuild_restores_it() {
 }
 
 #[test]
+fn a_tree_of_one_leaf_keeps_the_scene_order() {
+    // The packet closest hit relies on it to skip the tie compare of the order rule.
+    let (spheres, camera) = random_spheres(11, 4);
+    let bvh = Bvh::build(&spheres, camera, &BuildOptions::default());
+    assert_eq!(bvh.nodes.len(), 1);
+    assert_eq!(bvh.order, vec![0, 1, 2, 3]);
+}
+
+#[test]
 fn no_spheres_and_one_sphere() {
     let camera = Vec3::ZERO;
     for bvh in [

@@ -38,11 +38,15 @@ impl<'a> Geometry8<'a> {
 
     /// ClosestIntersection for each active lane: the nearest sphere within `(t_min, t_max)`,
     /// the lower index of equally near ones.
+    #[inline(always)]
     pub fn closest_hit8(&self, ray: &Ray8) -> Hit8 {
         let scale = direction_scale8(ray.direction);
         let mut closest_sphere = U32x8::splat(NO_SPHERE);
         let mut closest_t = ray.t_max;
-        self.traverse8(ray, |leaf, lanes| {
+        // A tree of one leaf holds its spheres in scene order (a build permutes them only to
+        // split), and in index order a strictly closer root is the whole rule.
+        let one_leaf = self.bvh.nodes.len() == 1;
+        self.traverse8(ray, ray.active, |leaf, lanes| {
             for sphere in &self.spheres.constants[leaf] {
                 let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, scale, sphere, lanes) else {
                     continue;
@@ -51,8 +55,10 @@ impl<'a> Geometry8<'a> {
                 for t in [t1, t2] {
                     // (t, id) < (closest_t, closest_sphere); nothing ties with "no hit yet" at
                     // t_max, since no id is below NO_SPHERE (see `id_below`).
-                    let tie = Mask8::from(t.simd_eq(closest_t)) & id_below(id, closest_sphere);
-                    let closer = Mask8::from(t.simd_lt(closest_t)) | tie;
+                    let mut closer = Mask8::from(t.simd_lt(closest_t));
+                    if !one_leaf {
+                        closer |= Mask8::from(t.simd_eq(closest_t)) & id_below(id, closest_sphere);
+                    }
                     let closer = hit & Mask8::from(ray.t_min.simd_lt(t)) & closer;
                     closest_t = closer.select(t, closest_t);
                     closest_sphere = closer.select_u32(id, closest_sphere);
@@ -71,6 +77,7 @@ impl<'a> Geometry8<'a> {
     /// first, and `*first` is left at the last sphere that blocked a lane: neighbouring packets
     /// tend to share their blocker, so trying it first lets a fully shadowed packet stop after
     /// one test.
+    #[inline(always)]
     pub fn occluded8(&self, ray: &Ray8, first: &mut usize) -> Mask8 {
         let scale = direction_scale8(ray.direction);
         let constants = &self.spheres.constants;
@@ -98,45 +105,42 @@ impl<'a> Geometry8<'a> {
         if !searching.any() {
             return blocked;
         }
-        self.traverse8(
-            &Ray8 {
-                active: searching,
-                ..*ray
-            },
-            |leaf, lanes| {
-                for position in leaf {
-                    if position != hint {
-                        test(position, lanes & !blocked, &mut blocked);
-                    }
+        self.traverse8(ray, searching, |leaf, lanes| {
+            for position in leaf {
+                if position != hint {
+                    test(position, lanes & !blocked, &mut blocked);
                 }
-                let searching = ray.active & !blocked;
-                if searching.any() {
-                    ControlFlow::Continue((searching, ray.t_max))
-                } else {
-                    ControlFlow::Break(())
-                }
-            },
-        );
+            }
+            let searching = ray.active & !blocked;
+            if searching.any() {
+                ControlFlow::Continue((searching, ray.t_max))
+            } else {
+                ControlFlow::Break(())
+            }
+        });
         blocked
     }
 
     /// Calls `leaf` with the positions (in leaf order) of the spheres of every leaf whose box a
     /// searching lane may pass through between its `t_min` and its limit, and the lanes that do; `leaf` returns the lanes
-    /// still searching and their new limits, or `Break` to stop. The active lanes of `ray`
-    /// search at first, up to `t_max`. A tree that is a single leaf is the plain loop: no box
-    /// is tested.
+    /// still searching and their new limits, or `Break` to stop. The lanes `searching` search
+    /// at first, up to `t_max`. A tree that is a single leaf is the plain loop: no box
+    /// is tested. The closest-hit order rule needs ties compared only across leaves, so
+    /// [`Geometry8::closest_hit8`] skips that compare for a single leaf.
     #[inline(always)]
     fn traverse8(
         &self,
         ray: &Ray8,
+        searching: Mask8,
         mut leaf: impl FnMut(Range<usize>, Mask8) -> ControlFlow<(), (Mask8, F32x8)>,
     ) {
         let nodes = &self.bvh.nodes;
         let Some(mut node) = nodes.first() else {
             return;
         };
-        let probe = BoxProbe8::new(ray);
-        let (mut searching, mut limit) = (ray.active, ray.t_max);
+        // Made at the first box: the plain loop needs none of the reciprocals a box test does.
+        let mut probe = None;
+        let (mut searching, mut limit) = (searching, ray.t_max);
         let mut lanes = searching;
         // The farther children still to visit: node, lanes that entered it, their entry (an
         // ArrayVec: no allocation, and nothing to initialise up front).
@@ -149,6 +153,7 @@ impl<'a> Geometry8<'a> {
                     ControlFlow::Continue(still) => (searching, limit) = still,
                 }
             } else {
+                let probe = probe.get_or_insert_with(|| BoxProbe8::new(ray));
                 let left = node.first as usize;
                 let (left_lanes, left_entry) = probe.entry(&nodes[left], searching, limit);
                 let (right_lanes, right_entry) = probe.entry(&nodes[left + 1], searching, limit);

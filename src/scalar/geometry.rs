@@ -102,7 +102,8 @@ impl<'a> Geometry<'a> {
         let Some(mut node) = nodes.first() else {
             return;
         };
-        let probe = BoxProbe::new(ray);
+        // Made at the first box: the plain loop needs none of the reciprocals a box test does.
+        let mut probe = None;
         let mut limit = ray.t_max;
         // The farther children still to visit, with the distance at which the ray enters them
         // (an ArrayVec: no allocation, and nothing to initialise up front).
@@ -115,6 +116,7 @@ impl<'a> Geometry<'a> {
                     ControlFlow::Continue(new_limit) => limit = new_limit,
                 }
             } else {
+                let probe = probe.get_or_insert_with(|| BoxProbe::new(ray));
                 let left = node.first as usize;
                 let entries = (
                     probe.entry(&nodes[left], limit),
