@@ -129,20 +129,29 @@ pub fn sweep_svg(report: &Report, sweep: &SweepReport) -> String {
         scene.recursion_depth,
         report.config.runs
     );
+    // Rates that span orders of magnitude (the plain loop against the BVH over sphere counts)
+    // go on a log axis, where every series stays readable.
+    let (low, high) = rates
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), y| {
+            (lo.min(y), hi.max(y))
+        });
+    let log_rates = low > 0.0 && high / low > 20.0;
     let panels = [
-        ("Mrays/s (higher is faster)", rates, None),
-        ("speedup, packet over scalar", speedups, Some(1.0)),
+        ("Mrays/s (higher is faster)", rates, None, log_rates),
+        ("speedup, packet over scalar", speedups, Some(1.0), false),
     ];
-    for ((title, series, reference), left) in panels.into_iter().zip(LEFTS) {
+    for ((title, series, reference, log_y), left) in panels.into_iter().zip(LEFTS) {
         panel(
             &mut svg,
             left,
             title,
             parameter.axis_title(),
             &series,
-            &x_axis,
-            &ticks,
+            (&x_axis, &ticks),
             reference,
+            log_y,
         );
     }
     svg.push_str("</svg>\n");
@@ -208,27 +217,50 @@ fn panel(
     title: &str,
     x_title: &str,
     series: &[Series],
-    x_axis: &Axis,
-    x_ticks: &[(f64, String)],
+    (x_axis, x_ticks): (&Axis, &[(f64, String)]),
     reference: Option<f64>,
+    log_y: bool,
 ) {
     let bottom = TOP + PANEL_HEIGHT;
-    let y_max = series
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .chain(reference)
-        .fold(0.0, f64::max);
-    let y_ticks = nice_ticks(y_max * 1.05);
-    let y_top = y_ticks.last().copied().unwrap_or(1.0);
+    let values = || {
+        series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.1))
+            .chain(reference)
+    };
+    let y_max = values().fold(0.0, f64::max);
+    // A log axis runs between the powers of ten around the values, a linear one from 0.
+    let (y_ticks, y_axis) = if log_y {
+        let y_min = values().filter(|&y| y > 0.0).fold(f64::INFINITY, f64::min);
+        let (low, high) = (y_min.log10().floor() as i32, y_max.log10().ceil() as i32);
+        let high = high.max(low + 1);
+        let ticks = (low..=high).map(|power| 10f64.powi(power)).collect();
+        let axis = Axis {
+            low: f64::from(low),
+            high: f64::from(high),
+            log: true,
+        };
+        (ticks, axis)
+    } else {
+        let ticks = nice_ticks(y_max * 1.05);
+        let high = ticks.last().copied().unwrap_or(1.0);
+        let axis = Axis {
+            low: 0.0,
+            high,
+            log: false,
+        };
+        (ticks, axis)
+    };
     let px = |x: f64| left + x_axis.position(x) * PANEL_WIDTH;
-    let py = |y: f64| bottom - y / y_top * PANEL_HEIGHT;
+    let py = |y: f64| bottom - y_axis.position(y) * PANEL_HEIGHT;
 
     let _ = writeln!(
         svg,
-        r#"<text x="{}" y="{}" font-size="14" text-anchor="middle">{}</text>"#,
+        r#"<text x="{}" y="{}" font-size="14" text-anchor="middle">{}{}</text>"#,
         left + PANEL_WIDTH / 2.0,
         TOP - 12.0,
-        escape(title)
+        escape(title),
+        if log_y { ", log scale" } else { "" }
     );
     for &tick in &y_ticks {
         let y = py(tick);
@@ -348,6 +380,49 @@ mod tests {
         let axis = Axis::new([4.0, 16.0, 64.0].into_iter(), true);
         let (a, b, c) = (axis.position(4.0), axis.position(16.0), axis.position(64.0));
         assert!((b - a - (c - b)).abs() < 1e-12 && a > 0.0 && c < 1.0);
+    }
+
+    #[test]
+    fn a_log_rate_axis_has_a_tick_per_power_of_ten() {
+        let series = [Series {
+            name: "packet, none, 1 thread".into(),
+            color: "#000",
+            dash: "",
+            points: vec![(1.0, 0.2), (1000.0, 300.0)],
+        }];
+        let x_axis = Axis::new([1.0, 1000.0].into_iter(), true);
+        let mut svg = String::new();
+        let ticks = [(1.0, "1".to_string())];
+        panel(
+            &mut svg,
+            0.0,
+            "Mrays/s",
+            "spheres",
+            &series,
+            (&x_axis, &ticks),
+            None,
+            true,
+        );
+        assert!(svg.contains("Mrays/s, log scale"), "{svg}");
+        for tick in ["0.1", "1", "10", "100", "1000"] {
+            assert!(
+                svg.contains(&format!(">{tick}</text>")),
+                "no tick {tick}: {svg}"
+            );
+        }
+        // The lowest value sits between the 0.1 and 1 ticks, not at the bottom.
+        let mut linear = String::new();
+        panel(
+            &mut linear,
+            0.0,
+            "Mrays/s",
+            "spheres",
+            &series,
+            (&x_axis, &ticks),
+            None,
+            false,
+        );
+        assert!(!linear.contains("Mrays/s, log scale") && linear.contains(">0</text>"));
     }
 
     #[test]
