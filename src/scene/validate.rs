@@ -1,8 +1,13 @@
-//! The rules of a scene, for scenes built in code: the TOML loader enforces them on files with
-//! their locations, and [`Scene::validate`] on any [`Scene`] before it is rendered, so that a
-//! scene the backends cannot trace (a depth past the scalar reference's stack, a negative
-//! radius, a NaN) is refused rather than crashing or rendering garbage. Also the warnings of
-//! scenes that are valid but probably not what their author meant.
+//! What the backends need of a scene, for scenes built in code: [`Scene::validate`] checks any
+//! [`Scene`] before it is rendered, so that a scene they cannot trace (a depth past the scalar
+//! reference's stack, a size past the framebuffer's, a radius <= 0, a NaN) is refused rather
+//! than crashing or rendering garbage. Also the warnings of scenes that are valid but probably
+//! not what their author meant.
+//!
+//! The TOML loader enforces these rules and more on files, with their locations: colours of
+//! 0..255 and `reflective` of 0..1 are rules of the format, not of tracing (a channel past 255
+//! only clamps), and an animation interpolating up to 255 may round to 255.00002, so here those
+//! only need to be finite.
 
 use glam::{Mat3, Vec3};
 
@@ -41,16 +46,6 @@ fn finite_vector(value: Vec3, key: &str) -> Result<(), SceneError> {
     check(value.is_finite(), key, FINITE, value.to_array())
 }
 
-fn colour(value: Vec3, key: &str) -> Result<(), SceneError> {
-    let in_range = value.to_array().iter().all(|c| (0.0..=255.0).contains(c));
-    check(
-        in_range,
-        key,
-        "must have channels from 0 to 255",
-        value.to_array(),
-    )
-}
-
 fn finite_matrix(value: Mat3, key: &str) -> Result<(), SceneError> {
     check(value.is_finite(), key, FINITE, value.to_cols_array())
 }
@@ -64,7 +59,7 @@ impl Scene {
         check_size(render.width, render.height).map_err(|message| refuse("render", message))?;
         check_depth(render.recursion_depth)
             .map_err(|message| refuse("render.recursion_depth", message))?;
-        colour(render.background, "render.background")?;
+        finite_vector(render.background, "render.background")?;
         let epsilon = render.epsilon;
         check(
             epsilon >= 0.0 && epsilon.is_finite(),
@@ -111,7 +106,7 @@ impl Scene {
                 "must be finite and > 0",
                 radius,
             )?;
-            colour(sphere.color, &key("color"))?;
+            finite_vector(sphere.color, &key("color"))?;
             if let Some(specular) = sphere.specular {
                 let rule = "must be finite and >= 0 (None is matte)";
                 check(
@@ -123,9 +118,9 @@ impl Scene {
             }
             let reflective = sphere.reflective;
             check(
-                (0.0..=1.0).contains(&reflective),
+                reflective.is_finite(),
                 &key("reflective"),
-                "must be from 0 to 1",
+                FINITE,
                 reflective,
             )?;
         }
@@ -221,7 +216,7 @@ mod tests {
     }
 
     #[test]
-    fn every_rule_of_a_scene_file_holds_for_scenes_built_in_code() {
+    fn what_tracing_needs_holds_for_scenes_built_in_code() {
         for (message, change) in [
             (
                 "render.recursion_depth recursion_depth must be from 0 to 64, got 1000000",
@@ -237,8 +232,8 @@ mod tests {
                 Box::new(|s: &mut Scene| s.render.epsilon = f32::NAN),
             ),
             (
-                "render.background must have channels",
-                Box::new(|s: &mut Scene| s.render.background = Vec3::splat(300.0)),
+                "render.background must be finite",
+                Box::new(|s: &mut Scene| s.render.background = Vec3::splat(f32::NAN)),
             ),
             (
                 "camera.position must be finite",
@@ -257,16 +252,16 @@ mod tests {
                 Box::new(|s: &mut Scene| s.spheres[1].radius = -2.0),
             ),
             (
-                "spheres[0].color must have channels",
-                Box::new(|s: &mut Scene| s.spheres[0].color.y = -1.0),
+                "spheres[0].color must be finite",
+                Box::new(|s: &mut Scene| s.spheres[0].color.y = f32::INFINITY),
             ),
             (
                 "spheres[0].specular must be",
                 Box::new(|s: &mut Scene| s.spheres[0].specular = Some(f32::NAN)),
             ),
             (
-                "spheres[2].reflective must be from 0 to 1",
-                Box::new(|s: &mut Scene| s.spheres[2].reflective = 1.5),
+                "spheres[2].reflective must be finite",
+                Box::new(|s: &mut Scene| s.spheres[2].reflective = f32::NAN),
             ),
             (
                 "lights[0].intensity must be",
@@ -285,6 +280,20 @@ mod tests {
             let error = refused(change);
             assert!(error.starts_with("<scene>: "), "{error}");
             assert!(error.contains(message), "{message:?} in {error:?}");
+        }
+    }
+
+    #[test]
+    fn every_frame_of_an_animation_is_valid() {
+        // Its colour keyframes interpolate to 255.00002 on some frames: rounding, not a mistake.
+        let source = include_str!("../../scenes/animation/orbit.toml");
+        let animation = crate::scene::parse_animation(source, "orbit.toml").unwrap();
+        for frame in 0..animation.frames() {
+            assert_eq!(
+                animation.scene_at(frame).validate(),
+                Ok(()),
+                "frame {frame}"
+            );
         }
     }
 
