@@ -50,7 +50,7 @@ impl Stop {
                         // Nothing to do if stderr is closed; the exit status says it too.
                         let _ = writeln!(
                             std::io::stderr(),
-                            "raypack: stopped by {name}; images under way were not written"
+                            "raypack: stopped by {name} at once; what was under way is not written"
                         );
                         partial::remove_all_and_exit(128 + signal);
                     }
