@@ -82,19 +82,8 @@ fn usage(message: String) -> Failure {
     }
 }
 
+// The processor has been checked before `main` (see `cli::cpu`).
 fn main() -> ExitCode {
-    // Before any work, since the rest of the binary may use instructions the processor lacks.
-    // The work is a function of its own that is never inlined here, so that none of its code
-    // (clap's setup is full of AVX moves) is hoisted above the check.
-    let missing = cli::cpu::missing_features();
-    if missing != 0 {
-        cli::cpu::refuse(missing);
-    }
-    run()
-}
-
-#[inline(never)]
-fn run() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
         Command::Render(args) => cli::render::run(args),

@@ -1,233 +1,195 @@
 //! The processor check that runs before anything else: a binary built for x86-64-v3 (see
-//! `.cargo/config.toml`) says which instructions the CPU lacks and exits 1, rather than dying of
-//! SIGILL at the first AVX2 instruction.
+//! `.cargo/config.toml`) on a CPU without those instructions says so and exits 1, rather than
+//! dying of SIGILL at the first AVX2 instruction.
 //!
-//! Everything here runs before the processor is known to have what the rest of the binary was
-//! compiled for, and the compiler may use AVX for any code of this crate, even a copy of a
-//! 16-byte value. So the check is plain integer work on `cpuid` words, its result a bit mask,
-//! and the message goes out piece by piece through the standard library (compiled for the
-//! baseline). `is_x86_feature_detected!` cannot serve: for a feature the build enables it
-//! answers `true` without asking the processor. `.ci/run` checks all this under QEMU.
+//! It has to run before any code the compiler may have given AVX instructions, and that is any
+//! code of this build: with fat LTO even the standard library's start-up and I/O are compiled
+//! for x86-64-v3, and the vectoriser packs a few bit tests into one AVX compare. So the check is
+//! a constructor that runs before `main` (an `.init_array` entry), written in assembly from
+//! `cpuid` to the exit: the message goes out by the `write` system call, and the process ends
+//! by `exit_group`. `.ci/run` checks it under QEMU as a Nehalem and as a Haswell.
 
-use std::io::Write;
-
-macro_rules! feature {
-    ($name:tt, $word:ident, $bit:expr, $state:ident) => {
-        Feature {
-            name: $name,
-            compiled: cfg!(target_feature = $name),
-            word: Word::$word,
-            mask: 1 << $bit,
-            state: State::$state,
-        }
-    };
-}
-
-/// The features this build may use, one bit each in a [`missing_features`] mask.
-const FEATURES: &[Feature] = &[
-    feature!("sse3", Leaf1Ecx, 0, Xmm),
-    feature!("ssse3", Leaf1Ecx, 9, Xmm),
-    feature!("fma", Leaf1Ecx, 12, Ymm),
-    feature!("sse4.1", Leaf1Ecx, 19, Xmm),
-    feature!("sse4.2", Leaf1Ecx, 20, Xmm),
-    feature!("movbe", Leaf1Ecx, 22, Xmm),
-    feature!("popcnt", Leaf1Ecx, 23, Xmm),
-    feature!("avx", Leaf1Ecx, 28, Ymm),
-    feature!("f16c", Leaf1Ecx, 29, Ymm),
-    feature!("bmi1", Leaf7Ebx, 3, Xmm),
-    feature!("avx2", Leaf7Ebx, 5, Ymm),
-    feature!("bmi2", Leaf7Ebx, 8, Xmm),
-    feature!("avx512f", Leaf7Ebx, 16, Zmm),
-    feature!("avx512dq", Leaf7Ebx, 17, Zmm),
-    feature!("avx512bw", Leaf7Ebx, 30, Zmm),
-    feature!("avx512vl", Leaf7Ebx, 31, Zmm),
-    feature!("lzcnt", ExtendedEcx, 5, Xmm),
-];
-
-/// A feature by its `rustc` name: whether this build uses it, where `cpuid` reports it, and
-/// which register state the operating system must save for it to be usable.
-struct Feature {
-    name: &'static str,
-    compiled: bool,
-    word: Word,
-    /// The feature's bit in `word`.
-    mask: u32,
-    state: State,
-}
-
-#[derive(Clone, Copy)]
-enum Word {
-    Leaf1Ecx,
-    Leaf7Ebx,
-    ExtendedEcx,
-}
-
-/// The register file a feature uses: 128-bit registers are always saved; 256- and 512-bit ones
-/// only where the operating system has enabled their state in XCR0.
-#[derive(Clone, Copy)]
-enum State {
-    Xmm,
-    Ymm,
-    Zmm,
-}
-
-/// One bit per entry of `FEATURES` (the first is bit 0) that this build uses and the processor
-/// lacks; 0 when the processor runs this binary.
-#[inline(never)]
-pub fn missing_features() -> u32 {
-    let cpu = Cpu::detect();
-    let mut missing = 0;
-    for (bit, feature) in bits().zip(FEATURES) {
-        if feature.compiled && !cpu.has(feature) {
-            missing |= bit;
-        }
-    }
-    missing
-}
-
-/// The bits of a mask, one per entry of `FEATURES`, by doubling: a variable shift would be a
-/// BMI2 instruction in this build.
-fn bits() -> impl Iterator<Item = u32> {
-    std::iter::successors(Some(1u32), |bit| bit.checked_add(*bit))
-}
-
-/// Writes why this processor cannot run the binary and ends the process with exit code 1.
-#[cold]
-#[inline(never)]
-pub fn refuse(missing: u32) -> ! {
-    // If stderr is closed there is nothing left to tell; the exit code still says it.
-    let _ = write_refusal(&mut std::io::stderr(), missing);
-    std::process::exit(1)
-}
-
-fn write_refusal(out: &mut dyn Write, missing: u32) -> std::io::Result<()> {
-    out.write_all(b"raypack: this binary uses instructions this processor does not have (")?;
-    let mut separator: &[u8] = b"";
-    for (bit, feature) in bits().zip(FEATURES) {
-        if missing & bit != 0 {
-            out.write_all(separator)?;
-            out.write_all(feature.name.as_bytes())?;
-            separator = b", ";
-        }
-    }
-    out.write_all(
-        b"); raypack builds for x86-64-v3 by default (AVX2 and FMA: Intel Haswell, AMD Zen or \
-          newer). Build it for this machine with: \
-          RUSTFLAGS=\"-C target-cpu=native\" cargo install --path .\n",
-    )
-}
-
-/// What `cpuid` and XCR0 report.
-struct Cpu {
-    leaf1_ecx: u32,
-    leaf7_ebx: u32,
-    extended_ecx: u32,
-    /// XCR0: the register states the operating system saves across context switches.
-    saved_states: u64,
-}
-
-impl Cpu {
-    #[cfg(target_arch = "x86_64")]
-    // `cpuid` exists on every x86-64 processor; older toolchains declare it unsafe.
-    #[allow(unused_unsafe)]
-    fn detect() -> Cpu {
-        use std::arch::x86_64::__cpuid_count;
-        let cpuid = |leaf, subleaf| unsafe { __cpuid_count(leaf, subleaf) };
-        let max_leaf = cpuid(0, 0).eax;
-        let max_extended = cpuid(0x8000_0000, 0).eax;
-        let leaf1_ecx = cpuid(1, 0).ecx;
-        let osxsave = leaf1_ecx & 1 << 27 != 0;
-        Cpu {
-            leaf1_ecx,
-            leaf7_ebx: if max_leaf >= 7 { cpuid(7, 0).ebx } else { 0 },
-            extended_ecx: if max_extended >= 0x8000_0001 {
-                cpuid(0x8000_0001, 0).ecx
-            } else {
-                0
-            },
-            saved_states: if osxsave { xcr0() } else { 0 },
-        }
-    }
-
-    /// Other architectures are compiled for their baseline unless the builder asks otherwise,
-    /// and none of the features above is theirs.
-    #[cfg(not(target_arch = "x86_64"))]
-    fn detect() -> Cpu {
-        Cpu {
-            leaf1_ecx: 0,
-            leaf7_ebx: 0,
-            extended_ecx: 0,
-            saved_states: 0,
-        }
-    }
-
-    fn has(&self, feature: &Feature) -> bool {
-        let word = match feature.word {
-            Word::Leaf1Ecx => self.leaf1_ecx,
-            Word::Leaf7Ebx => self.leaf7_ebx,
-            Word::ExtendedEcx => self.extended_ecx,
-        };
-        // XCR0 bits: 1 SSE, 2 AVX (upper halves of ymm), 5-7 AVX-512 (opmasks, zmm).
-        let state: u64 = match feature.state {
-            State::Xmm => 0,
-            State::Ymm => 0b110,
-            State::Zmm => 0b1110_0110,
-        };
-        word & feature.mask != 0 && self.saved_states & state == state
+/// A `cpuid` feature bit that this build uses, or 0.
+const fn bit(used: bool, index: u32) -> u32 {
+    if used {
+        1 << index
+    } else {
+        0
     }
 }
 
-/// XCR0, read only when CPUID reports OSXSAVE (the OS has enabled XSAVE).
+/// The features of CPUID leaf 1 (ECX) that this build uses.
+const LEAF1_ECX: u32 = bit(cfg!(target_feature = "sse3"), 0)
+    | bit(cfg!(target_feature = "ssse3"), 9)
+    | bit(cfg!(target_feature = "fma"), 12)
+    | bit(cfg!(target_feature = "sse4.1"), 19)
+    | bit(cfg!(target_feature = "sse4.2"), 20)
+    | bit(cfg!(target_feature = "movbe"), 22)
+    | bit(cfg!(target_feature = "popcnt"), 23)
+    | bit(cfg!(target_feature = "avx"), 28)
+    | bit(cfg!(target_feature = "f16c"), 29);
+
+/// The features of CPUID leaf 7 (EBX) that this build uses.
+const LEAF7_EBX: u32 = bit(cfg!(target_feature = "bmi1"), 3)
+    | bit(cfg!(target_feature = "avx2"), 5)
+    | bit(cfg!(target_feature = "bmi2"), 8)
+    | bit(cfg!(target_feature = "avx512f"), 16)
+    | bit(cfg!(target_feature = "avx512dq"), 17)
+    | bit(cfg!(target_feature = "avx512bw"), 30)
+    | bit(cfg!(target_feature = "avx512vl"), 31);
+
+/// The features of CPUID leaf 0x80000001 (ECX) that this build uses: LZCNT.
+const EXTENDED_ECX: u32 = bit(cfg!(target_feature = "lzcnt"), 5);
+
+/// The register states (XCR0) the operating system must save for the features used: SSE and
+/// AVX (bits 1-2) for 256-bit registers, and the AVX-512 states (bits 5-7) for 512-bit ones.
+const SAVED_STATES: u32 = if cfg!(target_feature = "avx512f") {
+    0b1110_0110
+} else if cfg!(target_feature = "avx") {
+    0b110
+} else {
+    0
+};
+
+const REFUSAL: &str = "raypack: this processor lacks instructions this binary was built to use; \
+raypack builds for x86-64-v3 by default (AVX2, FMA, BMI1/2: Intel Haswell, AMD Zen or newer). \
+Build it for this machine with: RUSTFLAGS=\"-C target-cpu=native\" cargo install --path .\n";
+
+/// Whether the processor (and the operating system) provide every feature this build uses.
 #[cfg(target_arch = "x86_64")]
-fn xcr0() -> u64 {
-    let (low, high): (u32, u32);
-    // SAFETY: OSXSAVE makes XGETBV available, and reading XCR0 has no side effects. (Assembly,
-    // since `_xgetbv` requires the `xsave` target feature, which a baseline build lacks.)
+pub fn supported() -> bool {
+    let supported: u32;
+    // SAFETY: CPUID exists on every x86-64 processor and only reads; XGETBV is executed only
+    // when CPUID reports OSXSAVE, which makes it available. RBX, which CPUID writes and LLVM
+    // reserves, is saved and restored; every other register written is declared.
     unsafe {
         std::arch::asm!(
+            "mov {save}, rbx",
+            "xor {supported:e}, {supported:e}",
+            // Leaf 0: the highest basic leaf.
+            "xor eax, eax",
+            "xor ecx, ecx",
+            "cpuid",
+            "mov {max:e}, eax",
+            // Leaf 1.
+            "mov eax, 1",
+            "xor ecx, ecx",
+            "cpuid",
+            "mov {leaf1:e}, ecx",
+            "and ecx, {leaf1_ecx}",
+            "cmp ecx, {leaf1_ecx}",
+            "jne 2f",
+            // Leaf 7, where it exists.
+            "xor ebx, ebx",
+            "cmp {max:e}, 7",
+            "jb 3f",
+            "mov eax, 7",
+            "xor ecx, ecx",
+            "cpuid",
+            "3:",
+            "and ebx, {leaf7_ebx}",
+            "cmp ebx, {leaf7_ebx}",
+            "jne 2f",
+            // Leaf 0x80000001, where it exists.
+            "mov eax, 0x80000000",
+            "xor ecx, ecx",
+            "cpuid",
+            "xor {max:e}, {max:e}",
+            "cmp eax, 0x80000001",
+            "jb 4f",
+            "mov eax, 0x80000001",
+            "xor ecx, ecx",
+            "cpuid",
+            "mov {max:e}, ecx",
+            "4:",
+            "and {max:e}, {extended_ecx}",
+            "cmp {max:e}, {extended_ecx}",
+            "jne 2f",
+            // The register states the operating system saves, where any are needed.
+            "mov eax, {saved_states}",
+            "test eax, eax",
+            "jz 5f",
+            "bt {leaf1:e}, 27",
+            "jnc 2f",
+            "xor ecx, ecx",
             "xgetbv",
-            in("ecx") 0,
-            out("eax") low,
-            out("edx") high,
-            options(nomem, nostack, preserves_flags)
+            "and eax, {saved_states}",
+            "cmp eax, {saved_states}",
+            "jne 2f",
+            "5:",
+            "mov {supported:e}, 1",
+            "2:",
+            "mov rbx, {save}",
+            save = out(reg) _,
+            supported = out(reg) supported,
+            max = out(reg) _,
+            leaf1 = out(reg) _,
+            leaf1_ecx = const LEAF1_ECX,
+            leaf7_ebx = const LEAF7_EBX,
+            extended_ecx = const EXTENDED_ECX,
+            saved_states = const SAVED_STATES,
+            out("eax") _,
+            out("ecx") _,
+            out("edx") _,
+            options(nostack, nomem),
         );
     }
-    u64::from(high) << 32 | u64::from(low)
+    supported != 0
 }
+
+/// Other architectures are compiled for their baseline unless the builder asks otherwise.
+#[cfg(not(target_arch = "x86_64"))]
+pub fn supported() -> bool {
+    true
+}
+
+/// Writes [`REFUSAL`] to stderr and exits with code 1, by system calls alone.
+#[cfg(all(target_arch = "x86_64", target_os = "linux"))]
+fn refuse() -> ! {
+    // SAFETY: write(2, REFUSAL) reads only the static message; exit_group ends the process,
+    // which is what this function promises. Nothing of the process is used afterwards.
+    unsafe {
+        std::arch::asm!(
+            "syscall",
+            in("rax") 1,
+            in("rdi") 2,
+            in("rsi") REFUSAL.as_ptr(),
+            in("rdx") REFUSAL.len(),
+            lateout("rax") _,
+            out("rcx") _,
+            out("r11") _,
+            options(nostack, readonly),
+        );
+        std::arch::asm!("syscall", in("rax") 231, in("rdi") 1, options(noreturn, nostack));
+    }
+}
+
+/// Runs before `main`, before the standard library's start-up.
+#[cfg(all(target_arch = "x86_64", target_os = "linux"))]
+extern "C" fn refuse_unless_supported() {
+    if !supported() {
+        refuse();
+    }
+}
+
+#[cfg(all(target_arch = "x86_64", target_os = "linux"))]
+#[used]
+#[link_section = ".init_array"]
+static CHECK_BEFORE_MAIN: extern "C" fn() = refuse_unless_supported;
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn refusal(missing: u32) -> String {
-        let mut out = Vec::new();
-        write_refusal(&mut out, missing).unwrap();
-        String::from_utf8(out).unwrap()
-    }
-
     #[test]
     fn the_processor_that_runs_the_tests_has_what_the_build_uses() {
-        assert_eq!(missing_features(), 0, "{}", refusal(missing_features()));
+        assert!(supported());
     }
 
     #[test]
-    fn the_refusal_names_the_missing_features_and_the_way_out() {
-        let bit = |name| 1 << FEATURES.iter().position(|f| f.name == name).unwrap();
-        let message = refusal(bit("avx2") | bit("fma"));
-        assert!(message.contains("(fma, avx2)"), "{message}");
-        assert!(message.contains("target-cpu=native"), "{message}");
-    }
-
-    #[test]
-    fn a_cpu_without_the_os_saving_ymm_has_no_avx() {
-        let avx = FEATURES.iter().find(|f| f.name == "avx").unwrap();
-        let cpu = |saved_states| Cpu {
-            leaf1_ecx: 1 << 28,
-            leaf7_ebx: 0,
-            extended_ecx: 0,
-            saved_states,
-        };
-        assert!(cpu(0b111).has(avx));
-        assert!(!cpu(0b011).has(avx));
+    fn the_build_asks_for_the_features_it_was_compiled_with() {
+        assert_eq!(LEAF7_EBX & 1 << 5 != 0, cfg!(target_feature = "avx2"));
+        assert_eq!(LEAF1_ECX & 1 << 12 != 0, cfg!(target_feature = "fma"));
+        assert_eq!(SAVED_STATES != 0, cfg!(target_feature = "avx"));
     }
 }
