@@ -1,28 +1,11 @@
 //! The `raypack` binary as scripts see it: exit codes, messages, files written or not.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
-fn raypack(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_raypack"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
-
-fn files_in(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    names
-}
+use common::{files_in, raypack, stderr};
 
 const SMALL_SCENE: &str = "[render]\nwidth = 20\nheight = 10\n\n[[spheres]]\ncenter = [0, 0, 3]\n\
 radius = 1\ncolor = [255, 0, 0]\n\n[[lights]]\ntype = \"ambient\"\nintensity = 1\n";

@@ -3,32 +3,12 @@
 //! property of a bad value) with nothing written, a scene renders byte-identically from TOML
 //! and from PLY, and generate gives the same bytes for the same arguments.
 
-use std::path::Path;
-use std::process::{Command, Output};
+mod common;
 
 use glam::Vec3;
 use raypack::scene::{load, load_scene, Sphere};
 
-fn raypack(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_raypack"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
-
-fn files_in(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    names
-}
+use common::{files_in, raypack, stderr};
 
 /// A scene file that takes its spheres from `path`, with one ambient light.
 fn scene_with(path: &str) -> String {
