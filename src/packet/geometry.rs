@@ -122,11 +122,11 @@ impl<'a> Geometry8<'a> {
     }
 
     /// Calls `leaf` with the positions (in leaf order) of the spheres of every leaf whose box a
-    /// searching lane may pass through between its `t_min` and its limit, and the lanes that do; `leaf` returns the lanes
-    /// still searching and their new limits, or `Break` to stop. The lanes `searching` search
-    /// at first, up to `t_max`. A tree that is a single leaf is the plain loop: no box
-    /// is tested. The closest-hit order rule needs ties compared only across leaves, so
-    /// [`Geometry8::closest_hit8`] skips that compare for a single leaf.
+    /// searching lane may pass through between its `t_min` and its limit, and the lanes that
+    /// do; `leaf` returns the lanes still searching and their new limits, or `Break` to stop.
+    /// The lanes `searching` search at first, up to `t_max`. A tree that is a single leaf is the
+    /// plain loop: no box is tested. The closest-hit order rule needs ties compared only across
+    /// leaves, so [`Geometry8::closest_hit8`] skips that compare for a single leaf.
     #[inline(always)]
     fn traverse8(
         &self,
