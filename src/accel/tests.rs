@@ -172,7 +172,12 @@ fn a_refit_contains_the_moved_spheres_and_keeps_the_topology() {
             .collect::<Vec<_>>()
     };
     assert_eq!(topology(&refitted), topology(&built));
-    let ranges = check_tree(&refitted, &moved, moved_camera, 4);
+    let ranges = check_tree(
+        &refitted,
+        &moved,
+        moved_camera,
+        BuildOptions::default().max_leaf,
+    );
     let fresh = boxes_from_scratch(&refitted, &moved, moved_camera, &ranges);
     assert!(refitted
         .nodes
