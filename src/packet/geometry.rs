@@ -146,9 +146,8 @@ impl<'a> Geometry8<'a> {
         // ArrayVec: no allocation, and nothing to initialise up front).
         let mut pending = ArrayVec::<(u32, Mask8, F32x8), MAX_DEPTH>::new();
         loop {
-            if node.count > 0 {
-                let first = node.first as usize;
-                match leaf(first..first + node.count as usize, lanes) {
+            if node.is_leaf() {
+                match leaf(node.spheres(), lanes) {
                     ControlFlow::Break(()) => return,
                     ControlFlow::Continue(still) => (searching, limit) = still,
                 }

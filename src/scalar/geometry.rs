@@ -109,9 +109,8 @@ impl<'a> Geometry<'a> {
         // (an ArrayVec: no allocation, and nothing to initialise up front).
         let mut pending = ArrayVec::<(u32, f32), MAX_DEPTH>::new();
         loop {
-            if node.count > 0 {
-                let first = node.first as usize;
-                match leaf(first..first + node.count as usize) {
+            if node.is_leaf() {
+                match leaf(node.spheres()) {
                     ControlFlow::Break(()) => return,
                     ControlFlow::Continue(new_limit) => limit = new_limit,
                 }

@@ -93,8 +93,6 @@ pub enum Layout {
 }
 
 impl Layout {
-    pub const ALL: [Layout; 2] = [Layout::Random, Layout::Field];
-
     pub fn name(self) -> &'static str {
         match self {
             Layout::Random => "random",
