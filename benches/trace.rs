@@ -12,7 +12,7 @@ use criterion::{
 };
 use raypack::bench::replay::{packet_hits, packets, record, scalar_hits};
 use raypack::packet::Geometry8;
-use raypack::render::{self, render, with_threads, Accel, Backend};
+use raypack::render::{self, render, with_threads, Accel, Backend, RenderOptions, Rendered};
 use raypack::scalar::{Geometry, RayKind};
 use raypack::scene::random::random_scene;
 use raypack::scene::{book, RenderOverrides, Scene};
@@ -21,21 +21,25 @@ fn book_scene(width: u32, height: u32) -> Scene {
     book::reflections().with_overrides(&RenderOverrides {
         width: Some(width),
         height: Some(height),
-        recursion_depth: None,
+        ..RenderOverrides::default()
     })
+}
+
+/// `scene` rendered by `backend` through the tree where it pays.
+fn render_with(scene: &Scene, backend: Backend) -> Rendered {
+    render(scene, &RenderOptions::new(backend, Accel::Auto)).expect("a valid scene")
 }
 
 /// Times `scene` with both backends in `group`, labelled `label`.
 fn bench_frame(group: &mut BenchmarkGroup<'_, WallTime>, scene: &Scene, label: &str) {
-    let rays = render(scene, Backend::Scalar, Accel::Auto).1.rays.total();
+    let rays = render_with(scene, Backend::Scalar).stats.rays.total();
     group.throughput(Throughput::Elements(rays));
     for backend in Backend::ALL {
         group.bench_with_input(
             BenchmarkId::new(backend.name(), label),
             scene,
             |b, scene| {
-                with_threads(1, || b.iter(|| render(scene, backend, Accel::Auto)))
-                    .expect("a thread pool")
+                with_threads(1, || b.iter(|| render_with(scene, backend))).expect("a thread pool")
             },
         );
     }

@@ -53,7 +53,7 @@ pub enum Error {
         source: image::ImageError,
     },
     /// The output path names a format this renderer does not write.
-    #[error("{}: unsupported image format {extension:?}; use .png or .ppm", path.display())]
+    #[error("{}: unsupported image format {extension:?}; use .png, .ppm or .exr", path.display())]
     UnsupportedFormat { path: PathBuf, extension: String },
     /// Two images that should be compared differ in size.
     #[error("images differ in size: {a} is {a_size:?}, {b} is {b_size:?}")]

@@ -1,7 +1,9 @@
-//! The f32 framebuffer, its 8-bit image, atomic PNG/PPM output, and image comparison.
+//! The f32 framebuffer, its 8-bit image, atomic PNG/PPM/EXR output, and image comparison.
 
+pub mod exr;
 pub mod partial;
 
+use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
@@ -9,6 +11,7 @@ use glam::Vec3;
 use image::{ImageEncoder, RgbImage};
 
 use crate::error::{Error, Result};
+use crate::render::Aovs;
 
 /// Unclamped linear colours, row-major from the top-left pixel.
 #[derive(Debug, Clone, PartialEq)]
@@ -67,6 +70,8 @@ pub enum Format {
     Png,
     /// Binary PPM (P6).
     Ppm,
+    /// OpenEXR, linear float32: the only format that keeps the unclamped colours and the AOVs.
+    Exr,
 }
 
 impl Format {
@@ -79,6 +84,7 @@ impl Format {
         match extension.as_str() {
             "png" => Ok(Format::Png),
             "ppm" => Ok(Format::Ppm),
+            "exr" => Ok(Format::Exr),
             _ => Err(Error::UnsupportedFormat {
                 path: path.to_owned(),
                 extension,
@@ -87,45 +93,100 @@ impl Format {
     }
 }
 
-/// Writes `image` to `path` in the format its extension names. The bytes go to a temporary file
-/// in the same folder that is renamed into place only when complete, so a failed or interrupted
-/// write never leaves a partial image, nor clobbers an earlier one. The image is created with
-/// mode 0666 less the umask, like any file a program creates, so that others sharing a
-/// volume can read it (whatever the mode of a file it replaces).
+/// Writes a render to `path` in the format its extension names: the 8-bit image as PNG or PPM
+/// (`aovs` must then be empty), or the float colours and `aovs` as EXR. See [`write_image`]
+/// for how the file is written.
+pub fn write(framebuffer: &Framebuffer, aovs: &Aovs, path: &Path) -> Result<()> {
+    match Format::from_path(path)? {
+        Format::Exr => write_atomically(path, |out| exr::write_exr(framebuffer, aovs, out)),
+        _ => {
+            debug_assert!(aovs.set.is_empty(), "AOVs need an EXR output");
+            write_image(&framebuffer.to_rgb8(), path)
+        }
+    }
+}
+
+/// Writes `image` to `path` as PNG or PPM, as its extension says. The bytes go to a temporary
+/// file in the same folder that is renamed into place only when complete, so a failed or
+/// interrupted write never leaves a partial image, nor clobbers an earlier one. The image is
+/// created with mode 0666 less the umask, like any file a program creates, so that others
+/// sharing a volume can read it (whatever the mode of a file it replaces).
 pub fn write_image(image: &RgbImage, path: &Path) -> Result<()> {
     let format = Format::from_path(path)?;
+    let (width, height) = image.dimensions();
+    let bytes = image.as_raw();
+    write_atomically(path, |out| {
+        let encoded = match format {
+            Format::Png => image::codecs::png::PngEncoder::new(out).write_image(
+                bytes,
+                width,
+                height,
+                image::ExtendedColorType::Rgb8,
+            ),
+            Format::Ppm => image::codecs::pnm::PnmEncoder::new(out)
+                .with_subtype(image::codecs::pnm::PnmSubtype::Pixmap(
+                    image::codecs::pnm::SampleEncoding::Binary,
+                ))
+                .write_image(bytes, width, height, image::ExtendedColorType::Rgb8),
+            Format::Exr => {
+                return write_exr_8bit(image, out);
+            }
+        };
+        encoded.map_err(|source| Error::Image {
+            path: path.to_owned(),
+            source,
+        })
+    })
+}
+
+/// An 8-bit image (a heatmap) as an EXR of its levels / 255.
+fn write_exr_8bit(image: &RgbImage, out: &mut BufWriter<&File>) -> Result<()> {
+    let mut framebuffer = Framebuffer::new(image.width(), image.height());
+    for (pixel, rgb) in framebuffer.pixels_mut().iter_mut().zip(image.pixels()) {
+        *pixel = Vec3::from_array(rgb.0.map(f32::from));
+    }
+    exr::write_exr(&framebuffer, &Aovs::default(), out)
+}
+
+/// Has `encode` write a file through a temporary file in `path`'s folder, renamed to `path`
+/// once complete.
+fn write_atomically(
+    path: &Path,
+    encode: impl FnOnce(&mut BufWriter<&File>) -> Result<()>,
+) -> Result<()> {
     let folder = match path.parent() {
         Some(parent) if !parent.as_os_str().is_empty() => parent,
         _ => Path::new("."),
     };
     let temporary = partial::Partial::create_in(folder).map_err(|e| Error::io(folder, e))?;
     let mut writer = BufWriter::new(temporary.file());
-    let (width, height) = image.dimensions();
-    let encoded = match format {
-        Format::Png => image::codecs::png::PngEncoder::new(&mut writer).write_image(
-            image.as_raw(),
-            width,
-            height,
-            image::ExtendedColorType::Rgb8,
-        ),
-        Format::Ppm => image::codecs::pnm::PnmEncoder::new(&mut writer)
-            .with_subtype(image::codecs::pnm::PnmSubtype::Pixmap(
-                image::codecs::pnm::SampleEncoding::Binary,
-            ))
-            .write_image(
-                image.as_raw(),
-                width,
-                height,
-                image::ExtendedColorType::Rgb8,
-            ),
-    };
-    encoded.map_err(|source| Error::Image {
-        path: path.to_owned(),
-        source,
-    })?;
+    encode(&mut writer)?;
     writer.flush().map_err(|e| Error::io(path, e))?;
     drop(writer);
     temporary.persist(path).map_err(|e| Error::io(path, e))
+}
+
+/// An image read for comparison: 8-bit, or float channels from an EXR file.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnyImage {
+    Rgb8(RgbImage),
+    Float(exr::ExrImage),
+}
+
+/// The first bytes of every OpenEXR file.
+const EXR_MAGIC: [u8; 4] = [0x76, 0x2f, 0x31, 0x01];
+
+/// Reads an EXR image (known by its first bytes, whatever its name) or any other as 8-bit RGB.
+pub fn read_any(path: &Path) -> Result<AnyImage> {
+    let mut magic = [0; 4];
+    let is_exr = File::open(path)
+        .and_then(|mut file| std::io::Read::read_exact(&mut file, &mut magic))
+        .is_ok_and(|()| magic == EXR_MAGIC);
+    if is_exr {
+        exr::read_exr(path).map(AnyImage::Float)
+    } else {
+        read_image(path).map(AnyImage::Rgb8)
+    }
 }
 
 /// Reads a PNG or PPM image as 8-bit RGB, up to the largest size raypack renders.
@@ -154,7 +215,7 @@ fn decoder_limits() -> image::Limits {
 }
 
 /// How two images of the same size differ.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Diff {
     pub pixels: u64,
     /// Pixels whose three channels are all equal.
@@ -165,15 +226,22 @@ pub struct Diff {
     pub max_difference: u8,
     /// `histogram[d]`: pixels whose largest channel difference is `d`.
     pub histogram: [u64; 256],
+    /// The mean squared channel difference, in levels squared.
+    pub mse: f64,
 }
 
 impl Diff {
     pub fn identical_percent(&self) -> f64 {
-        if self.pixels == 0 {
-            return 100.0;
-        }
-        100.0 * self.identical as f64 / self.pixels as f64
+        percent(self.identical, self.pixels)
     }
+}
+
+/// `part` of `whole` in percent; all of nothing is 100%.
+fn percent(part: u64, whole: u64) -> f64 {
+    if whole == 0 {
+        return 100.0;
+    }
+    100.0 * part as f64 / whole as f64
 }
 
 /// The largest channel difference of each pixel, row-major.
@@ -192,8 +260,15 @@ pub fn diff(a: &RgbImage, b: &RgbImage) -> Option<Diff> {
     for difference in pixel_differences(a, b) {
         histogram[difference as usize] += 1;
     }
-    let pixels = histogram.iter().sum();
+    let pixels: u64 = histogram.iter().sum();
+    let squares: u64 = a
+        .as_raw()
+        .iter()
+        .zip(b.as_raw())
+        .map(|(&x, &y)| u64::from(x.abs_diff(y)).pow(2))
+        .sum();
     Some(Diff {
+        mse: squares as f64 / (3 * pixels).max(1) as f64,
         pixels,
         identical: histogram[0],
         off_by_more_than_one: histogram[2..].iter().sum(),
@@ -245,6 +320,7 @@ mod tests {
         let d = diff(&a, &b).unwrap();
         assert_eq!((d.pixels, d.identical, d.off_by_more_than_one), (3, 1, 1));
         assert_eq!(d.max_difference, 10);
+        assert_eq!(d.mse, (1.0 + 100.0 + 9.0) / 9.0);
         assert_eq!((d.histogram[0], d.histogram[1], d.histogram[10]), (1, 1, 1));
         assert!(diff(&a, &RgbImage::new(1, 3)).is_none());
     }

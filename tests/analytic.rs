@@ -14,7 +14,7 @@ use raypack::film::Framebuffer;
 use raypack::packet::lanes::Mask8;
 use raypack::packet::trace::Scratch8;
 use raypack::packet::{trace_ray8, Frame8, Ray8};
-use raypack::render::{render, Accel, Backend, RayCounts, RenderStats};
+use raypack::render::{render, Accel, Backend, RayCounts, RenderOptions, RenderStats};
 use raypack::scalar::intersect::{direction_scale, intersect_ray_sphere};
 use raypack::scalar::{trace_ray, Frame, Hit, Ray};
 use raypack::scene::{Camera, Light, RenderSettings, Scene, Sphere, Viewport};
@@ -48,6 +48,7 @@ fn scene(width: u32, height: u32, spheres: Vec<Sphere>, lights: Vec<Light>) -> S
             recursion_depth: 0,
             shadows: true,
             epsilon: 0.001,
+            samples: 1,
         },
         camera: Camera::default(),
         spheres,
@@ -149,7 +150,9 @@ fn renders(scene: &Scene) -> Vec<(Tracer, Framebuffer, RenderStats)> {
     Tracer::ALL
         .into_iter()
         .map(|tracer| {
-            let (film, stats) = render(scene, tracer.backend, tracer.accel);
+            let rendered =
+                render(scene, &RenderOptions::new(tracer.backend, tracer.accel)).unwrap();
+            let (film, stats) = (rendered.framebuffer, rendered.stats);
             (tracer, film, stats)
         })
         .collect()

@@ -10,8 +10,14 @@ use std::path::{Path, PathBuf};
 
 use image::RgbImage;
 use raypack::film::{self, Diff};
-use raypack::render::{render, Accel, Backend};
+use raypack::render::{render, Accel, Backend, RenderOptions};
 use raypack::scene::{load_scene, RenderOverrides, Scene};
+
+/// `scene` rendered by `backend` through `accel`, as 8-bit pixels.
+fn render_rgb8(scene: &Scene, backend: Backend, accel: Accel) -> RgbImage {
+    let options = RenderOptions::new(backend, accel);
+    render(scene, &options).unwrap().framebuffer.to_rgb8()
+}
 
 /// The bar for an f32 render of an f64 original: at least 99.99% of the pixels identical and
 /// at most 4 pixels off by more than one level.
@@ -51,10 +57,10 @@ fn book_scene(file: &str) -> Scene {
 /// Renders `scene` with both backends, with and without the BVH (which must all agree byte for
 /// byte), and compares the image with the reference.
 fn compare(scene: &Scene, reference: &RgbImage) -> Diff {
-    let scalar = render(scene, Backend::Scalar, Accel::None).0.to_rgb8();
+    let scalar = render_rgb8(scene, Backend::Scalar, Accel::None);
     for backend in Backend::ALL {
         for accel in [Accel::None, Accel::Bvh] {
-            let image = render(scene, backend, accel).0.to_rgb8();
+            let image = render_rgb8(scene, backend, accel);
             assert!(
                 image == scalar,
                 "the {} image with accel {} differs from the scalar plain loop's",
@@ -133,20 +139,16 @@ fn epsilon_zero_shows_shadow_acne_like_the_book() {
     else {
         return;
     };
-    let acne = render(
+    let acne = render_rgb8(
         &book_scene("raytracer-04-eps0.toml"),
         Backend::Packet,
         Accel::Bvh,
-    )
-    .0
-    .to_rgb8();
-    let clean = render(
+    );
+    let clean = render_rgb8(
         &book_scene("raytracer-04.toml"),
         Backend::Packet,
         Accel::Bvh,
-    )
-    .0
-    .to_rgb8();
+    );
     let darkened = |noisy: &RgbImage, clean: &RgbImage| {
         let count = noisy
             .pixels()

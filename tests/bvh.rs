@@ -10,9 +10,15 @@
 use glam::{Mat3, Vec3};
 use raypack::accel::{BuildOptions, Bvh};
 use raypack::film::Framebuffer;
-use raypack::render::{render, with_threads, Accel, Backend};
+use raypack::render::{render, with_threads, Accel, Backend, RenderOptions, RenderStats};
 use raypack::scene::random::{field_scene, random_scene, SplitMix64};
 use raypack::scene::{Camera, Light, RenderSettings, Scene, Sphere};
+
+/// `scene` rendered by `backend` through `accel` on the current pool.
+fn render_with(scene: &Scene, backend: Backend, accel: Accel) -> (Framebuffer, RenderStats) {
+    let rendered = render(scene, &RenderOptions::new(backend, accel)).unwrap();
+    (rendered.framebuffer, rendered.stats)
+}
 
 fn sphere(rng: &mut SplitMix64, center: Vec3, radius: f32) -> Sphere {
     Sphere {
@@ -202,11 +208,11 @@ fn bvh_renders_equal_the_plain_loop_bit_for_bit() {
     for seed in 0..240 {
         let (label, scene) = scene(seed);
         largest = largest.max(scene.spheres.len());
-        let (oracle, oracle_stats) = render(&scene, Backend::Scalar, Accel::None);
+        let (oracle, oracle_stats) = render_with(&scene, Backend::Scalar, Accel::None);
         let want = bits(&oracle);
         for backend in Backend::ALL {
             for accel in [Accel::Bvh, Accel::None] {
-                let (image, stats) = render(&scene, backend, accel);
+                let (image, stats) = render_with(&scene, backend, accel);
                 let got = bits(&image);
                 if let Some(pixel) = (0..want.len()).find(|&i| got[i] != want[i]) {
                     panic!(
@@ -251,7 +257,7 @@ fn the_tree_and_the_image_do_not_depend_on_the_thread_count() {
         .iter()
         .map(|&threads| {
             with_threads(threads, || {
-                bits(&render(&scene, Backend::Packet, Accel::Bvh).0)
+                bits(&render_with(&scene, Backend::Packet, Accel::Bvh).0)
             })
             .expect("a thread pool")
         })

@@ -133,6 +133,10 @@ fn usage_errors_exit_2() {
         &["render", "--backend", "gpu"],
         &["render", "--width", "32768", "--height", "32768"],
         &["render", "--threads", "1025"],
+        &["render", "--spp", "0"],
+        &["render", "--spp", "4097"],
+        &["render", "--aov", "depth", "-o", "out.png"],
+        &["render", "--aov", "depth,colour", "-o", "out.exr"],
         &["frobnicate"],
         &["check"],
     ] {
@@ -140,7 +144,9 @@ fn usage_errors_exit_2() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
     }
     let out = raypack(&["render", "-o", "out.jpg"], dir.path());
-    assert!(stderr(&out).contains(".png or .ppm"), "{}", stderr(&out));
+    assert!(stderr(&out).contains(".png, .ppm or .exr"), "{}", stderr(&out));
+    let out = raypack(&["render", "--aov", "depth", "-o", "out.png"], dir.path());
+    assert!(stderr(&out).contains("--aov needs an EXR output"), "{}", stderr(&out));
     assert!(files_in(dir.path()).is_empty());
 }
 

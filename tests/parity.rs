@@ -7,10 +7,10 @@
 //!
 //! * Lane level: `closest_hit8` / `occluded8` against `closest_hit` / `occluded` for random and
 //!   hand-made rays, with partly masked packets, each through the plain loop and through a
-//!   BVH, against the scalar plain loop; `Ray8::primary` against `Viewport::direction`; `pow8`
-//!   against `pow`.
-//! * Image level: random scenes, edge-case scenes, the book's scenes, and 1 vs 2 threads, with
-//!   both backends and both acceleration choices against the scalar plain loop.
+//!   BVH, against the scalar plain loop; `pow8` against `pow`.
+//! * Image level: random scenes (some with several samples per pixel), edge-case scenes, the
+//!   book's scenes, and 1 vs 2 threads, with both backends and both acceleration choices
+//!   against the scalar plain loop.
 
 use std::f32::consts::{FRAC_1_SQRT_2, PI};
 
@@ -20,10 +20,12 @@ use raypack::film::Framebuffer;
 use raypack::packet::lanes::{F32x8, Mask8, LANES};
 use raypack::packet::shade::pow8;
 use raypack::packet::{Geometry8, Ray8};
-use raypack::render::{render, with_threads, Accel, Backend, RayCounts, RenderStats};
+use raypack::render::{
+    render, with_threads, Accel, Backend, RayCounts, RenderOptions, RenderStats,
+};
 use raypack::scalar::shade::pow;
 use raypack::scalar::{Geometry, Hit, Ray};
-use raypack::scene::{Camera, Light, RenderSettings, Scene, Sphere, Viewport, MAX_SIDE};
+use raypack::scene::{Camera, Light, RenderSettings, Scene, Sphere};
 
 // ---------------------------------------------------------------------------------------------
 // A small deterministic generator
@@ -246,6 +248,12 @@ fn random_scene(seed: u64) -> Scene {
             1 | 2 => 0.001,
             3 => 0.05,
             _ => rng.range(1e-5, 0.1),
+        },
+        // Some scenes antialiased, with sample counts that fill packets and some that do not.
+        samples: if rng.chance(0.25) {
+            1 + rng.below(9) as u32
+        } else {
+            1
         },
     };
     Scene {
@@ -601,53 +609,6 @@ fn ray_bits(ray: &Ray) -> RayBits {
     )
 }
 
-#[test]
-fn packet_primary_rays_equal_the_viewport_directions() {
-    let mut rng = Rng::new(99);
-    for seed in 20_000..20_500u64 {
-        let scene = random_scene(seed);
-        let camera = &scene.camera;
-        // Sometimes a very wide image: columns far from 0 must still be exact in the lanes.
-        let width = if rng.chance(0.3) {
-            1 + rng.below(MAX_SIDE as usize) as u32
-        } else {
-            scene.render.width
-        };
-        let height = scene.render.height;
-        let viewport = Viewport::new(camera, width, height);
-        let row = rng.below(height as usize) as u32;
-        let first_column = LANES as u32 * rng.below(width.div_ceil(LANES as u32) as usize) as u32;
-        let active = random_mask(&mut rng);
-        let packet = Ray8::primary(camera, &viewport, first_column, row, mask(active));
-        let label = format!("camera of scene seed {seed}, {width}x{height}, row {row}");
-        assert!(
-            packet.from_camera,
-            "{label}: primary rays start at the camera"
-        );
-        assert_eq!(
-            packet.active.bits(),
-            u32::from(active),
-            "{label}: active lanes"
-        );
-        for lane in 0..LANES {
-            // Lanes past the right edge are masked out, but their directions are still the
-            // viewport's: nothing in them may be garbage.
-            let column = first_column + lane as u32;
-            let want = Ray::primary(
-                camera.position,
-                viewport.direction(column, row),
-                camera.projection_plane,
-            );
-            let got = packet.lane(lane);
-            assert_eq!(
-                ray_bits(&got),
-                ray_bits(&want),
-                "{label}, column {column}: packet {got:?} vs scalar {want:?}"
-            );
-        }
-    }
-}
-
 // ---------------------------------------------------------------------------------------------
 // Lane level: pow
 
@@ -752,11 +713,11 @@ fn assert_same_pixels(label: &str, a: (&str, &Framebuffer), b: (&str, &Framebuff
 /// and ray counts identical to the scalar plain loop's. Returns the ray counts.
 #[track_caller]
 fn assert_backends_agree(label: &str, scene: &Scene) -> RayCounts {
-    let (oracle, oracle_stats) = render(scene, Backend::Scalar, Accel::None);
+    let (oracle, oracle_stats) = render_with(scene, Backend::Scalar, Accel::None);
     for backend in Backend::ALL {
         for accel in [Accel::None, Accel::Bvh] {
             let name = format!("{} with accel {}", backend.name(), accel.name());
-            let (image, stats) = render(scene, backend, accel);
+            let (image, stats) = render_with(scene, backend, accel);
             assert_same_pixels(label, ("scalar with accel none", &oracle), (&name, &image));
             assert_eq!(
                 stats.rays, oracle_stats.rays,
@@ -806,6 +767,7 @@ fn book_scene(specular: bool, reflective: bool) -> Scene {
             recursion_depth: 3,
             shadows: true,
             epsilon: 0.001,
+            samples: 1,
         },
         camera: Camera::default(),
         spheres: vec![
@@ -938,9 +900,15 @@ fn edge_case_scenes_render_identically() {
     }
 }
 
+/// `scene` rendered by `backend` through `accel` on the current pool.
+fn render_with(scene: &Scene, backend: Backend, accel: Accel) -> (Framebuffer, RenderStats) {
+    let rendered = render(scene, &RenderOptions::new(backend, accel)).unwrap();
+    (rendered.framebuffer, rendered.stats)
+}
+
 /// `scene` rendered by `backend` on a pool of `threads` threads.
 fn render_on(threads: usize, scene: &Scene, backend: Backend) -> (Framebuffer, RenderStats) {
-    with_threads(threads, || render(scene, backend, Accel::Bvh)).expect("a thread pool")
+    with_threads(threads, || render_with(scene, backend, Accel::Bvh)).expect("a thread pool")
 }
 
 #[test]

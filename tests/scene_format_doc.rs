@@ -38,7 +38,7 @@ fn every_toml_block_is_a_scene_that_loads() {
 
 #[test]
 fn the_quoted_samples_message_is_the_loaders() {
-    let error = parse_scene("[render]\nsamples = 4\n", "scene.toml").unwrap_err();
+    let error = parse_scene("[render]\nsamples = 0\n", "scene.toml").unwrap_err();
     let quoted = format!("raypack: {error}\n");
     assert!(
         blocks("text").contains(&quoted.as_str()),

@@ -27,7 +27,7 @@ use rayon::prelude::*;
 
 use crate::error::Error;
 use crate::film;
-use crate::render::{self, Accel, Backend, RayCounts, RenderStats};
+use crate::render::{self, Accel, AovSet, Backend, RayCounts, RenderOptions, RenderStats};
 use crate::scene::{Animation, RenderOverrides, Scene};
 
 /// Images below this many pixels are rendered one per worker, side by side: splitting a small
@@ -156,6 +156,8 @@ pub struct Settings {
     pub backend: Backend,
     pub accel: Accel,
     pub overrides: RenderOverrides,
+    /// The output variables each image gets (EXR outputs only).
+    pub aovs: AovSet,
     /// Go on after an image fails to be written (otherwise no new image is started).
     pub keep_going: bool,
 }
@@ -217,9 +219,16 @@ pub fn run(
         let scene = animation
             .scene_at(job.frame)
             .with_overrides(&settings.overrides);
-        let (image, stats) = render::render(&scene, settings.backend, settings.accel);
+        let options = RenderOptions {
+            frame: job.frame,
+            aovs: settings.aovs,
+            ..RenderOptions::new(settings.backend, settings.accel)
+        };
+        // The scene was validated when it was loaded and the overrides when they were parsed.
+        let rendered = render::render(&scene, &options).expect("a valid scene");
+        let stats = rendered.stats;
         // Written to a temporary file renamed into place: no partial image under its name.
-        let written = film::write_image(&image.to_rgb8(), &job.path);
+        let written = film::write(&rendered.framebuffer, &rendered.aovs, &job.path);
         let ok = written.is_ok();
         if !ok && !settings.keep_going {
             failed.store(true, Ordering::Relaxed);

@@ -31,7 +31,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::render::{self, Accel, Backend, RayCounts, MAX_THREADS};
+use crate::render::{self, Accel, Backend, RayCounts, RenderOptions, MAX_THREADS};
 use crate::scene::Scene;
 use progress::Progress;
 use replay::Replay;
@@ -636,7 +636,8 @@ fn compare(
                     if stop.load(Ordering::Relaxed) {
                         break 'rounds;
                     }
-                    let (_, stats) = render::render(scene, series.backend, series.accel);
+                    let options = RenderOptions::new(series.backend, series.accel);
+                    let stats = render::render(scene, &options)?.stats;
                     let elapsed = stats.elapsed.as_secs_f64();
                     let label = format!(
                         "{what}{}, {threads} thread{}",
@@ -651,8 +652,8 @@ fn compare(
                     }
                 }
             }
-            samples
-        })?;
+            Ok::<_, crate::Error>(samples)
+        })??;
         let mut group: Vec<FrameRow> = series
             .iter()
             .zip(measured)

@@ -21,7 +21,7 @@ use super::{Config, Rays, Summary};
 use crate::accel::Bvh;
 use crate::packet::lanes::{Mask8, LANES};
 use crate::packet::{Geometry8, Observer8, PacketBackend, Ray8};
-use crate::render::Accel;
+use crate::render::{Accel, PrimaryRays};
 use crate::scalar::{Geometry, Ray, RayKind};
 use crate::scene::Scene;
 
@@ -83,10 +83,16 @@ impl Observer8 for Recording {
 /// the calling thread; the image is thrown away).
 pub fn record(scene: &Scene, bvh: &Bvh) -> Recording {
     let backend = PacketBackend::new(scene, bvh);
+    let primary = PrimaryRays::new(scene, 0);
     let mut recording = Recording::default();
-    let mut row = vec![glam::Vec3::ZERO; scene.render.width as usize];
-    for y in 0..scene.render.height {
-        backend.trace_row(y, &mut row, &mut recording);
+    let mut scratch = backend.scratch();
+    let mut directions = Vec::new();
+    let mut colors = Vec::new();
+    for row in 0..scene.render.height {
+        directions.clear();
+        primary.directions(row, 0..scene.render.width, &mut directions);
+        colors.resize(directions.len(), glam::Vec3::ZERO);
+        backend.trace_primaries(&directions, &mut colors, &mut scratch, &mut recording);
     }
     recording
 }
@@ -249,7 +255,7 @@ pub fn replay(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::{self, Accel, Backend};
+    use crate::render::{self, Accel, Backend, RenderOptions};
     use crate::scene::{book, random::random_scene, RenderOverrides};
 
     #[test]
@@ -257,14 +263,15 @@ mod tests {
         let small = RenderOverrides {
             width: Some(37),
             height: Some(11),
-            recursion_depth: None,
+            ..RenderOverrides::default()
         };
         for scene in [
             book::reflections().with_overrides(&small),
             random_scene(9, 40, 29, 13, 4),
         ] {
             for accel in [Accel::None, Accel::Bvh] {
-                let (_, stats) = render::render(&scene, Backend::Scalar, accel);
+                let options = RenderOptions::new(Backend::Scalar, accel);
+                let stats = render::render(&scene, &options).unwrap().stats;
                 let recorded = record(&scene, &render::build(&scene, accel).0).counts();
                 assert_eq!(
                     (recorded.primary, recorded.shadow, recorded.reflection),

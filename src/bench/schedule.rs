@@ -17,7 +17,7 @@
 
 use serde::Serialize;
 
-use crate::render::{self, Accel, Backend};
+use crate::render::{self, Accel, Backend, RenderOptions};
 use crate::scene::{RenderOverrides, Scene};
 
 /// A backend through a resolved acceleration structure ([`Accel::Bvh`] or [`Accel::None`]): one
@@ -220,22 +220,25 @@ pub fn probe(scene: &Scene, series: Series, pixels: u64, renders: usize) -> crat
     let small = scene.clone().with_overrides(&RenderOverrides {
         width: Some(width),
         height: Some(height),
-        recursion_depth: None,
+        ..RenderOverrides::default()
     });
     let fastest = render::with_threads(1, || {
+        let options = RenderOptions::new(series.backend, series.accel);
         (0..renders)
-            .map(|_| render::render(&small, series.backend, series.accel).1)
-            .fold(
+            .map(|_| render::render(&small, &options).map(|rendered| rendered.stats))
+            .try_fold(
                 Frame {
                     trace: f64::INFINITY,
                     build: f64::INFINITY,
                 },
-                |best, stats| Frame {
-                    trace: best.trace.min(stats.elapsed.as_secs_f64()),
-                    build: best.build.min(stats.accel.build.as_secs_f64()),
+                |best, stats| {
+                    stats.map(|stats| Frame {
+                        trace: best.trace.min(stats.elapsed.as_secs_f64()),
+                        build: best.build.min(stats.accel.build.as_secs_f64()),
+                    })
                 },
             )
-    })?;
+    })??;
     let scale = scene.pixel_count() as f64 / (u64::from(width) * u64::from(height)) as f64;
     Ok(Frame {
         trace: fastest.trace * scale,

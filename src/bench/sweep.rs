@@ -78,7 +78,7 @@ impl Value {
             Value::Size { width, height } => base.clone().with_overrides(&RenderOverrides {
                 width: Some(width),
                 height: Some(height.unwrap_or_else(|| keep_aspect(width, base))),
-                recursion_depth: None,
+                ..RenderOverrides::default()
             }),
             Value::Depth(depth) => base.clone().with_overrides(&RenderOverrides {
                 recursion_depth: Some(depth),

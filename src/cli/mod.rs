@@ -27,6 +27,9 @@ pub struct OverrideArgs {
     /// Reflection depth, replacing the scene's recursion_depth.
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=i64::from(scene::MAX_RECURSION_DEPTH)))]
     depth: Option<u32>,
+    /// Samples per pixel (antialiasing), replacing the scene's samples; 1 is the book's image.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=i64::from(scene::MAX_SAMPLES)))]
+    spp: Option<u32>,
 }
 
 impl OverrideArgs {
@@ -40,6 +43,7 @@ impl OverrideArgs {
             width: self.width,
             height: self.height,
             recursion_depth: self.depth,
+            samples: self.spp,
         };
         for scene in scenes {
             overrides.validate(scene).map_err(usage)?;

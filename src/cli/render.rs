@@ -12,7 +12,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use raypack::batch::{self, FrameSpec, Input, Job, OutputPattern, Rendered, Shard, ShardSpec};
 use raypack::film;
-use raypack::render::{self, Accel, Backend, RenderStats};
+use raypack::render::{self, Accel, Aov, Backend, RenderStats};
 use raypack::scene::Scene;
 
 use super::{built_in, count, exit_on_signals, load_file, print, stop_on_signals, OverrideArgs};
@@ -24,7 +24,7 @@ pub struct RenderArgs {
     scenes: Vec<PathBuf>,
     /// Output image, or a pattern for many: {scene} is the scene file's stem, {frame} the frame
     /// index, {frame:04}, #### or %04d the same zero-padded; the format comes from the extension
-    /// (.png, .ppm). Missing folders are created.
+    /// (.png, .ppm, or .exr for linear float32 with the AOVs). Missing folders are created.
     #[arg(short, long, default_value = "render.png", value_parser = OutputPattern::parse)]
     output: OutputPattern,
     /// Frames of animated scenes to render: 7, 0-99, 0-99:5, 1,3,7-20:2 (default: all).
@@ -54,6 +54,11 @@ pub struct RenderArgs {
     /// auto (the BVH for scenes of 16 spheres or more). The image is the same, byte for byte.
     #[arg(long, value_enum, default_value_t = AccelArg::Auto)]
     accel: AccelArg,
+    /// Output variables to add as EXR channels, from the ray through each pixel's point:
+    /// depth (Z), normal (N.X, N.Y, N.Z), id (0 background, k+1 for sphere k), albedo
+    /// (albedo.R, .G, .B). EXR output only.
+    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = aov_arg)]
+    aov: Vec<Aov>,
     /// Print one record per image on stdout in this format: rendered (with its figures),
     /// skipped or failed (with the error).
     #[arg(long, value_enum)]
@@ -132,10 +137,24 @@ fn load_inputs(paths: &[PathBuf]) -> (Vec<Input>, Vec<raypack::Error>) {
     (inputs, invalid)
 }
 
+/// `--aov`: one of the names of [`Aov`].
+fn aov_arg(name: &str) -> Result<Aov, String> {
+    Aov::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = Aov::ALL.iter().map(|aov| aov.name()).collect();
+        format!("{name:?} is not an AOV; expected {}", names.join(", "))
+    })
+}
+
 pub fn run(args: RenderArgs) -> Result<(), Failure> {
     // The format is checked before anything is loaded, on the pattern as written: its
     // placeholders come before the extension.
-    film::Format::from_path(Path::new(args.output.as_str()))?;
+    let format = film::Format::from_path(Path::new(args.output.as_str()))?;
+    if !args.aov.is_empty() && format != film::Format::Exr {
+        return Err(usage(format!(
+            "--aov needs an EXR output (-o NAME.exr); {} is not one",
+            args.output.as_str()
+        )));
+    }
     let shard = args
         .shard
         .map(|spec| spec.resolve(|name| std::env::var(name).ok()))
@@ -217,6 +236,7 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
         backend: Backend::from(args.backend),
         accel: Accel::from(args.accel),
         overrides,
+        aovs: args.aov.iter().copied().collect(),
         keep_going: args.keep_going,
     };
     // Ctrl-C should not wait for a single large image to finish: it ends the process at once.

@@ -2,7 +2,6 @@
 
 use super::lanes::{F32x8, Mask8, U32x8, Vec3x8, LANES};
 use crate::scalar::{Hit, Ray, RayCounts, RayKind};
-use crate::scene::{Camera, Viewport};
 
 /// The sphere id of no sphere, in [`Ray8::origin_sphere`] and [`Hit8::sphere`] lanes.
 pub const NO_SPHERE: u32 = u32::MAX;
@@ -73,46 +72,6 @@ impl From<[Ray; LANES]> for Ray8 {
 }
 
 impl Ray8 {
-    /// The primary rays of pixels `first_column ..= first_column + 7` of row `row`, the lanes in
-    /// `active` valid. Each lane's direction is `Viewport::direction`, computed with the same
-    /// operations in the same order (glam's `Mat3 * Vec3` is `x_axis v.x + y_axis v.y +
-    /// z_axis v.z`), so it is bit-identical to the scalar ray's.
-    #[inline]
-    pub fn primary(
-        camera: &Camera,
-        viewport: &Viewport,
-        first_column: u32,
-        row: u32,
-        active: Mask8,
-    ) -> Ray8 {
-        let splat = F32x8::splat;
-        let lane = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
-        let column = splat(first_column as f32) + lane;
-        let x = column - splat(viewport.width / 2.0);
-        let view_x = x * splat(viewport.viewport_width) / splat(viewport.width);
-        let view_y = splat(viewport.row_y(row));
-        let view_z = splat(viewport.distance);
-        let axes = viewport.rotation;
-        let rotated = |axis: fn(glam::Vec3) -> f32| {
-            view_x * splat(axis(axes.x_axis))
-                + view_y * splat(axis(axes.y_axis))
-                + view_z * splat(axis(axes.z_axis))
-        };
-        Ray8 {
-            origin: Vec3x8::splat(camera.position),
-            direction: Vec3x8 {
-                x: rotated(|v| v.x),
-                y: rotated(|v| v.y),
-                z: rotated(|v| v.z),
-            },
-            t_min: splat(camera.projection_plane),
-            t_max: splat(f32::INFINITY),
-            origin_sphere: U32x8::splat(NO_SPHERE),
-            active,
-            from_camera: true,
-        }
-    }
-
     /// Lane `lane` as a scalar ray.
     pub fn lane(&self, lane: usize) -> Ray {
         let sphere = self.origin_sphere.to_array()[lane];

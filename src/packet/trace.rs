@@ -1,4 +1,4 @@
-//! TraceRay for 8 rays at once, and the packet backend's per-row entry point.
+//! TraceRay for 8 rays at once, and the packet backend's entry point.
 //!
 //! The scalar TraceRay recurses once per bounce. Here the bounces are a loop: each level traces
 //! the packet's still-bouncing lanes, keeps its local colour and reflectivity, and the levels
@@ -14,7 +14,7 @@ use super::shade::{compute_lighting8, reflect_ray8};
 use super::soa::Material8;
 use crate::accel::Bvh;
 use crate::scalar::RayKind;
-use crate::scene::{Camera, Light, RenderSettings, Scene, Viewport};
+use crate::scene::{Camera, Light, RenderSettings, Scene};
 
 /// What tracing a frame needs: the geometry, the lights and the render settings.
 #[derive(Debug, Clone)]
@@ -178,45 +178,60 @@ impl Surface8 {
     }
 }
 
-/// The packet backend as the render driver sees it.
+/// The packet backend as the render driver sees it: it traces the primary rays it is given,
+/// 8 to a packet.
 pub struct PacketBackend<'a> {
     frame: Frame8<'a>,
     camera: &'a Camera,
-    viewport: Viewport,
 }
 
 impl<'a> PacketBackend<'a> {
     /// The backend for `scene`, tracing through `bvh`, a tree over its spheres.
     pub fn new(scene: &'a Scene, bvh: &'a Bvh) -> Self {
-        let viewport = Viewport::new(&scene.camera, scene.render.width, scene.render.height);
         PacketBackend {
             frame: Frame8::new(scene, bvh),
             camera: &scene.camera,
-            viewport,
         }
     }
 
-    /// Traces row `row` (0 = top) into `out`, 8 pixels per packet, telling `observer` of every
-    /// packet; the last packet of a row whose width is not a multiple of 8 masks its missing
-    /// lanes.
-    pub fn trace_row(&self, row: u32, out: &mut [Vec3], observer: &mut impl Observer8) {
+    /// Scratch for [`PacketBackend::trace_primaries`], to keep from call to call.
+    pub fn scratch(&self) -> Scratch8 {
+        Scratch8::new(self.frame.settings.recursion_depth, self.frame.lights.len())
+    }
+
+    /// The colour seen along each primary ray, from the camera in direction `directions[i]`,
+    /// into `colors[i]`, 8 rays per packet, telling `observer` of every packet; a last packet
+    /// of fewer than 8 rays masks its missing lanes.
+    pub fn trace_primaries(
+        &self,
+        directions: &[Vec3],
+        colors: &mut [Vec3],
+        scratch: &mut Scratch8,
+        observer: &mut impl Observer8,
+    ) {
         let depth = self.frame.settings.recursion_depth;
-        let mut scratch = Scratch8::new(depth, self.frame.lights.len());
-        for (packet, pixels) in (0u32..).zip(out.chunks_mut(LANES)) {
-            // Lanes past the right edge trace real (off-image) directions, masked out.
-            let active = Mask8::first_lanes(pixels.len());
-            let primary = Ray8::primary(
-                self.camera,
-                &self.viewport,
-                packet * LANES as u32,
-                row,
-                active,
-            );
+        for (directions, colors) in directions.chunks(LANES).zip(colors.chunks_mut(LANES)) {
+            let primary = self.primary(directions);
             observer.traced8(RayKind::Primary, &primary);
-            let colors = trace_ray8(&self.frame, primary, depth, &mut scratch, observer);
-            for (pixel, color) in pixels.iter_mut().zip(colors.to_array()) {
-                *pixel = color;
-            }
+            let traced = trace_ray8(&self.frame, primary, depth, scratch, observer);
+            colors.copy_from_slice(&traced.to_array()[..colors.len()]);
+        }
+    }
+
+    /// The packet of primary rays in `directions` (1 to 8 of them).
+    #[inline]
+    fn primary(&self, directions: &[Vec3]) -> Ray8 {
+        // Idle lanes repeat the first ray, so they compute harmless numbers.
+        let mut lanes = [directions[0]; LANES];
+        lanes[..directions.len()].copy_from_slice(directions);
+        Ray8 {
+            origin: Vec3x8::splat(self.camera.position),
+            direction: Vec3x8::from_array(lanes),
+            t_min: F32x8::splat(self.camera.projection_plane),
+            t_max: F32x8::splat(f32::INFINITY),
+            origin_sphere: U32x8::splat(NO_SPHERE),
+            active: Mask8::first_lanes(directions.len()),
+            from_camera: true,
         }
     }
 }

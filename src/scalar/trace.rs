@@ -1,4 +1,4 @@
-//! TraceRay with recursive reflections, and the scalar backend's per-row entry point.
+//! TraceRay with recursive reflections, and the scalar backend's entry point.
 
 use glam::Vec3;
 
@@ -6,7 +6,7 @@ use super::geometry::Geometry;
 use super::ray::{Observer, Ray, RayKind};
 use super::shade::{compute_lighting, reflect_ray};
 use crate::accel::Bvh;
-use crate::scene::{Camera, Light, RenderSettings, Scene, Sphere, Viewport};
+use crate::scene::{Camera, Light, RenderSettings, Scene, Sphere};
 
 /// What tracing a frame needs: the geometry, the lights and the render settings.
 #[derive(Debug, Clone, Copy)]
@@ -89,38 +89,35 @@ pub fn secondary_origin(settings: &RenderSettings, sphere: u32) -> Option<u32> {
     (settings.epsilon > 0.0).then_some(sphere)
 }
 
-/// The scalar backend as the render driver sees it.
+/// The scalar backend as the render driver sees it: it traces the primary rays it is given.
 pub struct ScalarBackend<'a> {
     frame: Frame<'a>,
     camera: &'a Camera,
-    viewport: Viewport,
 }
 
 impl<'a> ScalarBackend<'a> {
     /// The backend for `scene`, tracing through `bvh`, a tree over its spheres.
     pub fn new(scene: &'a Scene, bvh: &'a Bvh) -> Self {
-        let viewport = Viewport::new(&scene.camera, scene.render.width, scene.render.height);
         ScalarBackend {
             frame: Frame::new(scene, bvh),
             camera: &scene.camera,
-            viewport,
         }
     }
 
-    /// Traces row `row` (0 = top) into `out`, one pixel per element, telling `observer` of
-    /// every ray.
-    pub fn trace_row(&self, row: u32, out: &mut [Vec3], observer: &mut impl Observer) {
+    /// The colour seen along each primary ray, from the camera in direction `directions[i]`,
+    /// into `colors[i]`, telling `observer` of every ray.
+    pub fn trace_primaries(
+        &self,
+        directions: &[Vec3],
+        colors: &mut [Vec3],
+        observer: &mut impl Observer,
+    ) {
         let camera = self.camera;
-        for (column, pixel) in (0u32..).zip(out.iter_mut()) {
-            let direction = self.viewport.direction(column, row);
+        let depth = self.frame.settings.recursion_depth;
+        for (&direction, color) in directions.iter().zip(colors) {
             let ray = Ray::primary(camera.position, direction, camera.projection_plane);
             observer.traced(RayKind::Primary, &ray);
-            *pixel = trace_ray(
-                &self.frame,
-                &ray,
-                self.frame.settings.recursion_depth,
-                observer,
-            );
+            *color = trace_ray(&self.frame, &ray, depth, observer);
         }
     }
 }

@@ -28,8 +28,7 @@ impl Default for Camera {
 
 /// Maps canvas pixels to primary-ray directions for one image size.
 ///
-/// [`Viewport::direction`] is the definition; the packet backend evaluates the same operations
-/// in the same order for 8 columns at once, from these fields.
+/// The render driver makes every primary ray of both backends from it.
 #[derive(Debug, Clone, Copy)]
 pub struct Viewport {
     pub rotation: Mat3,
@@ -56,24 +55,32 @@ impl Viewport {
         }
     }
 
-    /// The view direction through pixel (`column`, `row`), row 0 at the top:
-    /// canvas `x = c - W/2`, `y = H/2 - 1 - r`, `D = R * (x * Vw / W, y * Vh / H, d)`.
-    /// No half-pixel offset, exactly as the book's loop.
+    /// The view direction through pixel (`column`, `row`), row 0 at the top: the direction
+    /// through its canvas point, no half-pixel offset, exactly as the book's loop.
     #[inline]
     pub fn direction(&self, column: u32, row: u32) -> Vec3 {
-        let x = column as f32 - self.width / 2.0;
+        let (x, y) = self.canvas_point(column, row);
+        self.direction_through(x, y)
+    }
+
+    /// The book's canvas point of pixel (`column`, `row`): `x = c - W/2`, `y = H/2 - 1 - r`
+    /// (half-integers when a side is odd, as in the book).
+    #[inline]
+    pub fn canvas_point(&self, column: u32, row: u32) -> (f32, f32) {
+        (
+            column as f32 - self.width / 2.0,
+            self.height / 2.0 - 1.0 - row as f32,
+        )
+    }
+
+    /// The view direction through canvas point (`x`, `y`): `D = R * (x * Vw / W, y * Vh / H, d)`.
+    #[inline]
+    pub fn direction_through(&self, x: f32, y: f32) -> Vec3 {
         self.rotation
             * Vec3::new(
                 x * self.viewport_width / self.width,
-                self.row_y(row),
+                y * self.viewport_height / self.height,
                 self.distance,
             )
-    }
-
-    /// The viewport `y` of row `row` (before rotation), shared by every pixel of the row.
-    #[inline]
-    pub fn row_y(&self, row: u32) -> f32 {
-        let y = self.height / 2.0 - 1.0 - row as f32;
-        y * self.viewport_height / self.height
     }
 }

@@ -27,8 +27,8 @@ use toml::Spanned;
 use super::animation::{look_at, Aim, Animation, SphereTracks, Track, MAX_FRAMES};
 use super::ply;
 use super::{
-    check_depth, check_size, Camera, Light, RenderSettings, Scene, Sphere, MAX_RECURSION_DEPTH,
-    MAX_SIDE, MAX_SPHERES,
+    check_depth, check_samples, check_size, Camera, Light, RenderSettings, Scene, Sphere,
+    MAX_RECURSION_DEPTH, MAX_SAMPLES, MAX_SIDE, MAX_SPHERES,
 };
 use crate::error::{Error, SceneError};
 
@@ -316,6 +316,7 @@ key_tables! {
         recursion_depth: "recursion_depth",
         shadows: "shadows",
         epsilon: "epsilon",
+        samples: "samples",
     }
     CameraTable {
         position: "position",
@@ -853,6 +854,12 @@ impl Checker<'_> {
             let rule = format!("must be an integer from 0 to {MAX_RECURSION_DEPTH}");
             render.recursion_depth = self.integer(value, key, &rule)?;
             self.shared_rule(value, key, check_depth(render.recursion_depth))?;
+        }
+        if let Some(value) = &table.samples {
+            let key = "render.samples";
+            let rule = format!("must be an integer from 1 to {MAX_SAMPLES}");
+            render.samples = self.integer(value, key, &rule)?;
+            self.shared_rule(value, key, check_samples(render.samples))?;
         }
         if let Some(value) = &table.shadows {
             render.shadows = match *value.get_ref() {

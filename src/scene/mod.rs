@@ -37,6 +37,9 @@ pub const MAX_SPHERES: usize = 50_000_000;
 /// What a sphere costs in the scene model: the budget is 64 bytes.
 const _: () = assert!(std::mem::size_of::<Sphere>() <= 40);
 
+/// The most samples per pixel a scene may ask for (SCENES.md: 1..=4096).
+pub const MAX_SAMPLES: u32 = 4096;
+
 /// The largest width or height.
 pub const MAX_SIDE: u32 = 32_768;
 /// The largest pixel count: 2^28 pixels, a 3 GiB f32 framebuffer.
@@ -62,6 +65,8 @@ pub struct RenderSettings {
     pub shadows: bool,
     /// `t_min` of shadow and reflection rays.
     pub epsilon: f32,
+    /// Samples per pixel, 1..=[`MAX_SAMPLES`]; 1 is the book's ray through the pixel's point.
+    pub samples: u32,
 }
 
 impl Default for RenderSettings {
@@ -73,6 +78,7 @@ impl Default for RenderSettings {
             recursion_depth: 3,
             shadows: true,
             epsilon: 0.001,
+            samples: 1,
         }
     }
 }
@@ -117,7 +123,7 @@ impl Light {
 
 impl Scene {
     /// The scene with its image size and reflection depth replaced where `Some`
-    /// (the command line's `--width`, `--height`, `--depth`). The values must already be
+    /// (the command line's `--width`, `--height`, `--depth`, `--spp`). The values must already be
     /// within the scene limits; see [`RenderOverrides::validate`].
     pub fn with_overrides(mut self, overrides: &RenderOverrides) -> Scene {
         if let Some(width) = overrides.width {
@@ -128,6 +134,9 @@ impl Scene {
         }
         if let Some(depth) = overrides.recursion_depth {
             self.render.recursion_depth = depth;
+        }
+        if let Some(samples) = overrides.samples {
+            self.render.samples = samples;
         }
         self
     }
@@ -143,6 +152,7 @@ pub struct RenderOverrides {
     pub width: Option<u32>,
     pub height: Option<u32>,
     pub recursion_depth: Option<u32>,
+    pub samples: Option<u32>,
 }
 
 impl RenderOverrides {
@@ -154,6 +164,9 @@ impl RenderOverrides {
         check_size(width, height)?;
         if let Some(depth) = self.recursion_depth {
             check_depth(depth)?;
+        }
+        if let Some(samples) = self.samples {
+            check_samples(samples)?;
         }
         Ok(())
     }
@@ -182,6 +195,16 @@ pub fn check_depth(depth: u32) -> Result<(), String> {
     if depth > MAX_RECURSION_DEPTH {
         return Err(format!(
             "recursion_depth must be from 0 to {MAX_RECURSION_DEPTH}, got {depth}"
+        ));
+    }
+    Ok(())
+}
+
+/// The samples-per-pixel rule shared by scene files and command-line overrides.
+pub fn check_samples(samples: u32) -> Result<(), String> {
+    if samples == 0 || samples > MAX_SAMPLES {
+        return Err(format!(
+            "samples must be from 1 to {MAX_SAMPLES}, got {samples}"
         ));
     }
     Ok(())

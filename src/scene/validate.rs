@@ -11,7 +11,7 @@
 
 use glam::{Mat3, Vec3};
 
-use super::{check_depth, check_size, Light, RenderOverrides, Scene, MAX_SPHERES};
+use super::{check_depth, check_samples, check_size, Light, RenderOverrides, Scene, MAX_SPHERES};
 use crate::error::SceneError;
 
 /// How errors of a scene built in code name it.
@@ -59,6 +59,7 @@ impl Scene {
         check_size(render.width, render.height).map_err(|message| refuse("render", message))?;
         check_depth(render.recursion_depth)
             .map_err(|message| refuse("render.recursion_depth", message))?;
+        check_samples(render.samples).map_err(|message| refuse("render.samples", message))?;
         finite_vector(render.background, "render.background")?;
         let epsilon = render.epsilon;
         check(
@@ -335,16 +336,18 @@ mod tests {
     }
 
     #[test]
-    #[should_panic(expected = "recursion_depth must be from 0 to 64")]
     fn render_refuses_an_invalid_scene_instead_of_overflowing_the_stack() {
         let mut scene = book::reflections();
         scene.render.recursion_depth = 10_000_000;
         scene.render.width = 8;
         scene.render.height = 8;
-        crate::render::render(
-            &scene,
-            crate::render::Backend::Scalar,
-            crate::render::Accel::None,
+        let options = crate::render::RenderOptions::default();
+        let error = crate::render::render(&scene, &options).unwrap_err();
+        assert!(
+            error
+                .to_string()
+                .contains("recursion_depth must be from 0 to 64"),
+            "{error}"
         );
     }
 }

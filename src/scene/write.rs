@@ -20,6 +20,7 @@ pub fn to_toml(scene: &Scene, comment: &str, sphere_file: Option<&str>) -> Strin
         render.shadows,
         real(render.epsilon)
     );
+    text += &format!("samples = {}\n", render.samples);
     text += &format!("\n[camera]\nposition = {}\n", vector(camera.position));
     // Row-major, as the book writes matrices; glam's columns are the transpose's rows.
     let rows = camera

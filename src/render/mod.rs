@@ -1,0 +1,329 @@
+//! The one pixel driver: both backends render through [`render`].
+//!
+//! The driver builds the frame's acceleration structure (or the plain loop's single leaf),
+//! then hands rows to rayon's pool. For each pixel it makes the primary rays through its
+//! samples ([`samples`]), has the backend trace them, and averages their colours into the f32
+//! framebuffer; the backends only trace the rays they are given. Every pixel depends only on
+//! the scene and the frame number, so the image is the same whatever the thread count, the
+//! backend and the tree.
+
+use std::time::{Duration, Instant};
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::accel::{BuildOptions, Bvh};
+use crate::film::Framebuffer;
+use crate::packet::trace::Scratch8;
+use crate::packet::PacketBackend;
+use crate::scalar::ScalarBackend;
+use crate::scene::Scene;
+
+pub mod aov;
+pub mod samples;
+
+pub use aov::{Aov, AovPixel, AovSet, Aovs};
+pub use samples::{PrimaryRays, SamplePattern};
+
+pub use crate::scalar::RayCounts;
+
+/// Which backend traces the rays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Backend {
+    /// One ray at a time, the reference.
+    Scalar,
+    /// 8 rays at a time in SIMD lanes.
+    Packet,
+}
+
+impl Backend {
+    pub const ALL: [Backend; 2] = [Backend::Scalar, Backend::Packet];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Scalar => "scalar",
+            Backend::Packet => "packet",
+        }
+    }
+}
+
+/// What finds the spheres a ray may hit. Images are identical whichever is used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Accel {
+    /// The BVH from [`Accel::AUTO_MIN_SPHERES`] spheres up, the plain loop below.
+    Auto,
+    /// A bounding volume hierarchy, built once per frame.
+    Bvh,
+    /// Every ray tests every sphere, in scene order.
+    None,
+}
+
+impl Accel {
+    pub const ALL: [Accel; 3] = [Accel::Auto, Accel::Bvh, Accel::None];
+
+    /// The sphere count from which `auto` builds a BVH: below it the plain loop is as fast
+    /// (measured with `raypack bench --sweep spheres=... --accel bvh,none`; see the README).
+    pub const AUTO_MIN_SPHERES: usize = 16;
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Accel::Auto => "auto",
+            Accel::Bvh => "bvh",
+            Accel::None => "none",
+        }
+    }
+
+    /// `Bvh` or `None`: what this choice uses for a scene of `spheres` spheres.
+    pub fn resolve(self, spheres: usize) -> Accel {
+        match self {
+            Accel::Auto if spheres >= Accel::AUTO_MIN_SPHERES => Accel::Bvh,
+            Accel::Auto => Accel::None,
+            chosen => chosen,
+        }
+    }
+}
+
+/// The acceleration structure a render used.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AccelStats {
+    /// [`Accel::Bvh`] or [`Accel::None`].
+    pub accel: Accel,
+    /// Building the tree (zero for the plain loop).
+    pub build: Duration,
+    pub nodes: usize,
+    /// Bytes of nodes and sphere order.
+    pub bytes: usize,
+}
+
+/// What one render did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderStats {
+    /// Every ray traced: primary rays of every sample (and of the AOVs), shadow and reflection
+    /// rays.
+    pub rays: RayCounts,
+    /// Samples per pixel.
+    pub samples: u32,
+    /// Wall-clock tracing time, from the first ray to the last (without the build).
+    pub elapsed: Duration,
+    pub accel: AccelStats,
+}
+
+impl RenderStats {
+    pub fn mrays_per_second(&self) -> f64 {
+        self.rays.total() as f64 / self.elapsed.as_secs_f64().max(1e-9) / 1e6
+    }
+}
+
+/// The tree `accel` asks for over `scene`'s spheres, built on the current rayon pool, and what
+/// it took.
+pub fn build(scene: &Scene, accel: Accel) -> (Bvh, AccelStats) {
+    let start = Instant::now();
+    let accel = accel.resolve(scene.spheres.len());
+    let bvh = match accel {
+        Accel::Bvh => Bvh::build(
+            &scene.spheres,
+            scene.camera.position,
+            &BuildOptions::default(),
+        ),
+        _ => Bvh::linear(&scene.spheres),
+    };
+    let stats = AccelStats {
+        accel,
+        build: start.elapsed(),
+        nodes: bvh.nodes.len(),
+        bytes: bvh.bytes(),
+    };
+    (bvh, stats)
+}
+
+/// How to render a scene: everything that is not part of the scene itself. The samples per
+/// pixel are the scene's (`scene.render.samples`, which `--spp` overrides).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct RenderOptions {
+    pub backend: Backend,
+    pub accel: Accel,
+    /// Worker threads: 0 renders on the current rayon pool (rayon's global pool, one thread
+    /// per core, unless the caller installed another), `n` on a pool of its own of `n`.
+    pub threads: usize,
+    /// The frame number of an animation (0 for a still): it seeds the sample pattern, so that
+    /// each frame is sampled afresh, and the same frame always alike.
+    pub frame: u32,
+    /// The output variables to trace besides the colour.
+    pub aovs: AovSet,
+}
+
+impl Default for RenderOptions {
+    /// The packet backend, the tree where it pays, the current pool, frame 0, no AOVs.
+    fn default() -> Self {
+        RenderOptions {
+            backend: Backend::Packet,
+            accel: Accel::Auto,
+            threads: 0,
+            frame: 0,
+            aovs: AovSet::NONE,
+        }
+    }
+}
+
+impl RenderOptions {
+    /// `backend` through `accel`, the other options their defaults.
+    pub fn new(backend: Backend, accel: Accel) -> RenderOptions {
+        RenderOptions {
+            backend,
+            accel,
+            ..RenderOptions::default()
+        }
+    }
+}
+
+/// A rendered frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rendered {
+    /// The unclamped colours; [`Framebuffer::to_rgb8`] gives the image.
+    pub framebuffer: Framebuffer,
+    /// The output variables asked for in [`RenderOptions::aovs`].
+    pub aovs: Aovs,
+    pub stats: RenderStats,
+}
+
+/// Renders `scene` as `options` say.
+///
+/// # Errors
+///
+/// [`Error::Scene`](crate::Error::Scene) if the scene breaks a rule of [`Scene::validate`]
+/// (the loader's scenes never do), before any ray is traced; [`Error::Other`](crate::Error)
+/// if a pool of `options.threads` threads cannot start.
+pub fn render(scene: &Scene, options: &RenderOptions) -> crate::Result<Rendered> {
+    scene.validate()?;
+    if options.threads > 0 {
+        return with_threads(options.threads, || render_validated(scene, options))?;
+    }
+    render_validated(scene, options)
+}
+
+fn render_validated(scene: &Scene, options: &RenderOptions) -> crate::Result<Rendered> {
+    let (bvh, accel) = build(scene, options.accel);
+    let primary = PrimaryRays::new(scene, options.frame);
+    let start = Instant::now();
+    let (framebuffer, mut rays) = match options.backend {
+        Backend::Scalar => drive(scene, &primary, &ScalarBackend::new(scene, &bvh)),
+        Backend::Packet => drive(scene, &primary, &PacketBackend::new(scene, &bvh)),
+    };
+    let (aovs, aov_rays) = aov::trace(scene, &bvh, &primary, options.aovs);
+    rays = rays + aov_rays;
+    let stats = RenderStats {
+        rays,
+        samples: primary.samples(),
+        elapsed: start.elapsed(),
+        accel,
+    };
+    Ok(Rendered {
+        framebuffer,
+        aovs,
+        stats,
+    })
+}
+
+/// A backend as the driver sees it: colours for the primary rays it is given.
+trait Tracer: Sync {
+    /// What the backend keeps from call to call on one thread.
+    type Scratch;
+    fn scratch(&self) -> Self::Scratch;
+    /// The colour along each primary ray from the camera in direction `directions[i]`.
+    fn trace(
+        &self,
+        directions: &[Vec3],
+        colors: &mut [Vec3],
+        scratch: &mut Self::Scratch,
+        counts: &mut RayCounts,
+    );
+}
+
+impl Tracer for ScalarBackend<'_> {
+    type Scratch = ();
+    fn scratch(&self) {}
+    fn trace(&self, directions: &[Vec3], colors: &mut [Vec3], _: &mut (), counts: &mut RayCounts) {
+        self.trace_primaries(directions, colors, counts);
+    }
+}
+
+impl Tracer for PacketBackend<'_> {
+    type Scratch = Scratch8;
+    fn scratch(&self) -> Scratch8 {
+        PacketBackend::scratch(self)
+    }
+    fn trace(
+        &self,
+        directions: &[Vec3],
+        colors: &mut [Vec3],
+        scratch: &mut Scratch8,
+        counts: &mut RayCounts,
+    ) {
+        self.trace_primaries(directions, colors, scratch, counts);
+    }
+}
+
+/// About how many primary rays the driver hands a backend at once: enough that a call's set-up
+/// is nothing beside its tracing, few enough that the rays stay in the L1 cache.
+const RAYS_PER_BATCH: u32 = 1024;
+
+/// Renders every pixel of `scene` with `tracer`, rows in parallel: each row in batches of
+/// whole pixels, each pixel's samples made here, traced by the backend (8 of them to a packet),
+/// then averaged in sample order.
+fn drive(scene: &Scene, primary: &PrimaryRays, tracer: &impl Tracer) -> (Framebuffer, RayCounts) {
+    let mut film = Framebuffer::new(scene.render.width, scene.render.height);
+    let width = film.width() as usize;
+    let samples = primary.samples();
+    // A multiple of 8 pixels, so that a batch is whole packets but at the end of a row.
+    let pixels_per_batch = 8 * (RAYS_PER_BATCH / 8 / samples).max(1);
+    let rays = film
+        .pixels_mut()
+        .par_chunks_mut(width)
+        .enumerate()
+        .map(|(row, out)| {
+            let mut counts = RayCounts::default();
+            let mut scratch = tracer.scratch();
+            let mut directions = Vec::new();
+            let mut colors = Vec::new();
+            for (first, pixels) in (0u32..)
+                .step_by(pixels_per_batch as usize)
+                .zip(out.chunks_mut(pixels_per_batch as usize))
+            {
+                directions.clear();
+                let columns = first..first + pixels.len() as u32;
+                primary.directions(row as u32, columns, &mut directions);
+                colors.resize(directions.len(), Vec3::ZERO);
+                tracer.trace(&directions, &mut colors, &mut scratch, &mut counts);
+                average_samples(&colors, samples, pixels);
+            }
+            counts
+        })
+        .reduce(RayCounts::default, |a, b| a + b);
+    (film, rays)
+}
+
+/// Each pixel of `pixels` as the mean of its `samples` consecutive colours, summed in sample
+/// order (the box filter over the pixel's square). One sample is the pixel itself.
+fn average_samples(colors: &[Vec3], samples: u32, pixels: &mut [Vec3]) {
+    if samples == 1 {
+        pixels.copy_from_slice(colors);
+        return;
+    }
+    let count = samples as f32;
+    for (pixel, colors) in pixels.iter_mut().zip(colors.chunks_exact(samples as usize)) {
+        *pixel = colors.iter().fold(Vec3::ZERO, |sum, &color| sum + color) / count;
+    }
+}
+
+/// The most worker threads a pool may have: far more than any machine's cores, and few enough
+/// that asking for a silly number fails as a usage error rather than by exhausting the system.
+pub const MAX_THREADS: usize = 1024;
+
+/// Runs `work` on a rayon pool of `threads` threads (0 = one per core).
+pub fn with_threads<T: Send>(threads: usize, work: impl FnOnce() -> T + Send) -> crate::Result<T> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| crate::Error::Other(format!("cannot start {threads} threads: {e}")))?;
+    Ok(pool.install(work))
+}
