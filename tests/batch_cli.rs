@@ -48,13 +48,17 @@ fn scene(dir: &Path, name: &str, body: &str) -> PathBuf {
     path
 }
 
-#[test]
-fn shards_and_thread_counts_write_the_same_bytes_and_cover_the_batch_once() {
+/// Renders frames of the orbit animation named by `pattern` with `options`, in one process on
+/// one thread and in three shards on two threads each: the same files, byte for byte.
+fn assert_shards_and_threads_agree(pattern: &str, options: &[&str]) {
     let whole = TempDir::new().unwrap();
-    let pattern = "{scene}_{frame:04}.ppm";
     let args = [
-        "render", ORBIT, "--frames", "0-63:9", "--width", "40", "--height", "30",
-    ];
+        &[
+            "render", ORBIT, "--frames", "0-63:9", "--width", "40", "--height", "30",
+        ][..],
+        options,
+    ]
+    .concat();
     let output = raypack(
         whole.path(),
         &[&args[..], &["-o", pattern, "--threads", "1"]].concat(),
@@ -79,6 +83,18 @@ fn shards_and_thread_counts_write_the_same_bytes_and_cover_the_batch_once() {
         );
     }
     assert_eq!(files(sharded.path()), expected);
+}
+
+#[test]
+fn shards_and_thread_counts_write_the_same_bytes_and_cover_the_batch_once() {
+    assert_shards_and_threads_agree("{scene}_{frame:04}.ppm", &[]);
+}
+
+/// Antialiased frames, each sampled afresh (the pattern is seeded by the frame number), and
+/// EXR outputs with AOVs: still the same bytes whatever the shards and threads.
+#[test]
+fn antialiased_exr_frames_are_the_same_whatever_the_shards_and_threads() {
+    assert_shards_and_threads_agree("{scene}_####.exr", &["--spp", "5", "--aov", "depth,id"]);
 }
 
 #[test]

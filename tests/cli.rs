@@ -144,9 +144,17 @@ fn usage_errors_exit_2() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
     }
     let out = raypack(&["render", "-o", "out.jpg"], dir.path());
-    assert!(stderr(&out).contains(".png, .ppm or .exr"), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains(".png, .ppm or .exr"),
+        "{}",
+        stderr(&out)
+    );
     let out = raypack(&["render", "--aov", "depth", "-o", "out.png"], dir.path());
-    assert!(stderr(&out).contains("--aov needs an EXR output"), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("--aov needs an EXR output"),
+        "{}",
+        stderr(&out)
+    );
     assert!(files_in(dir.path()).is_empty());
 }
 

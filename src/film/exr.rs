@@ -79,16 +79,49 @@ pub struct ExrImage {
     pub width: u32,
     pub height: u32,
     /// Name and samples, in the file's (alphabetical) order.
-    pub channels: Vec<(String, Vec<f32>)>,
+    pub channels: Vec<(String, Samples)>,
+}
+
+/// The samples of one channel: float (half floats widened) or integer, as the file holds them,
+/// so that ids past 2^24 stay exact.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Samples {
+    Float(Vec<f32>),
+    Uint(Vec<u32>),
+}
+
+impl Samples {
+    /// The samples as floats (integers rounded to the nearest float).
+    pub fn to_f32(&self) -> Vec<f32> {
+        match self {
+            Samples::Float(values) => values.clone(),
+            Samples::Uint(values) => values.iter().map(|&value| value as f32).collect(),
+        }
+    }
+
+    /// Sample `index`, exactly.
+    fn value(&self, index: usize) -> f64 {
+        match self {
+            Samples::Float(values) => f64::from(values[index]),
+            Samples::Uint(values) => f64::from(values[index]),
+        }
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            Samples::Float(values) => values.len(),
+            Samples::Uint(values) => values.len(),
+        }
+    }
 }
 
 impl ExrImage {
-    /// The samples of channel `name`, as floats (an integer channel's values converted).
-    pub fn channel(&self, name: &str) -> Option<&[f32]> {
+    /// The samples of channel `name`.
+    pub fn channel(&self, name: &str) -> Option<&Samples> {
         self.channels
             .iter()
             .find(|(channel, _)| channel == name)
-            .map(|(_, samples)| samples.as_slice())
+            .map(|(_, samples)| samples)
     }
 
     pub fn channel_names(&self) -> Vec<&str> {
@@ -101,7 +134,7 @@ impl ExrImage {
     /// [`Framebuffer::to_rgb8`] does, so a render's EXR gives its PNG's pixels. `None` if a
     /// colour channel is missing.
     pub fn to_rgb8(&self) -> Option<RgbImage> {
-        let [r, g, b] = ["R", "G", "B"].map(|name| self.channel(name));
+        let [r, g, b] = ["R", "G", "B"].map(|name| self.channel(name).map(Samples::to_f32));
         let (r, g, b) = (r?, g?, b?);
         let bytes = (0..r.len())
             .flat_map(|i| [r[i], g[i], b[i]])
@@ -151,11 +184,11 @@ impl FloatDiff {
 }
 
 /// The difference of two samples: 0 where they are equal, NaN with NaN included.
-fn sample_difference(a: f32, b: f32) -> f64 {
+fn sample_difference(a: f64, b: f64) -> f64 {
     if a == b || (a.is_nan() && b.is_nan()) {
         0.0
     } else {
-        (f64::from(a) - f64::from(b)).abs()
+        (a - b).abs()
     }
 }
 
@@ -164,7 +197,7 @@ fn named_channel<'a>(
     image: &'a ExrImage,
     name: &str,
     which: &str,
-) -> std::result::Result<&'a [f32], String> {
+) -> std::result::Result<&'a Samples, String> {
     image.channel(name).ok_or_else(|| {
         let names = image.channel_names().join(", ");
         format!("{which} has no channel {name:?}; it has {names}")
@@ -188,8 +221,8 @@ pub fn diff_channels(
         );
         let mut max_difference = 0.0f64;
         let mut squares = 0.0f64;
-        for ((&x, &y), differs) in x.iter().zip(y).zip(&mut differs) {
-            let difference = sample_difference(x, y);
+        for (index, differs) in differs.iter_mut().enumerate() {
+            let difference = sample_difference(x.value(index), y.value(index));
             *differs |= difference != 0.0;
             max_difference = max_difference.max(difference);
             squares += difference * difference;
@@ -235,10 +268,23 @@ fn read_exr_from(input: impl Read + Seek) -> std::result::Result<ExrImage, Strin
         .list
         .into_iter()
         .map(|channel| {
-            let samples = channel.sample_data.values_as_f32().collect();
-            (channel.name.to_string(), samples)
+            let samples = match channel.sample_data {
+                FlatSamples::U32(values) => Samples::Uint(values),
+                FlatSamples::F32(values) => Samples::Float(values),
+                FlatSamples::F16(values) => {
+                    Samples::Float(values.iter().map(|v| v.to_f32()).collect())
+                }
+            };
+            if samples.len() != width * height {
+                return Err(format!(
+                    "channel {} has {} samples for {width}x{height} pixels",
+                    channel.name,
+                    samples.len()
+                ));
+            }
+            Ok((channel.name.to_string(), samples))
         })
-        .collect();
+        .collect::<std::result::Result<_, String>>()?;
     Ok(ExrImage {
         width: side(width)?,
         height: side(height)?,
@@ -252,6 +298,27 @@ mod tests {
 
     use super::*;
     use crate::render::{AovPixel, AovSet};
+
+    /// `255 x (v / 255)` has the 8-bit level of `v` wherever a level's rounding could tip:
+    /// every f32 within 64 ulps of each half-integer (the ties of round half to even) and of
+    /// each whole level, from -1 to 256.
+    #[test]
+    fn colours_over_255_give_their_levels_back() {
+        for twice in -2..=512 {
+            let boundary = twice as f32 / 2.0;
+            for ulps in -64..=64i32 {
+                let value = f32::from_bits(boundary.to_bits().wrapping_add_signed(ulps));
+                if !value.is_finite() || (value - boundary).abs() > 0.01 {
+                    continue;
+                }
+                assert_eq!(
+                    to_channel(255.0 * (value / 255.0)),
+                    to_channel(value),
+                    "{value:e}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn an_image_and_its_variables_read_back_as_written() {
@@ -280,15 +347,13 @@ mod tests {
             "B", "G", "N.X", "N.Y", "N.Z", "R", "Z", "albedo.B", "albedo.G", "albedo.R", "id",
         ];
         assert_eq!(names, expected);
-        assert_eq!(
-            image.channel("R").unwrap()[5],
-            500.0 / 255.0,
-            "unclamped, over 1"
-        );
-        assert_eq!(image.channel("B").unwrap()[0], -2.5 / 255.0, "below 0");
-        assert_eq!(image.channel("Z").unwrap()[..2], [4.5, f32::INFINITY]);
-        assert_eq!(image.channel("N.Z").unwrap()[..2], [-0.8, 0.0]);
-        assert_eq!(image.channel("id").unwrap()[..2], [7.0, 0.0]);
-        assert_eq!(image.channel("albedo.G").unwrap()[0], 0.5);
+        let floats = |name| image.channel(name).unwrap().to_f32();
+        assert_eq!(floats("R")[5], 500.0 / 255.0, "unclamped, over 1");
+        assert_eq!(floats("B")[0], -2.5 / 255.0, "below 0");
+        assert_eq!(floats("Z")[..2], [4.5, f32::INFINITY]);
+        assert_eq!(floats("N.Z")[..2], [-0.8, 0.0]);
+        assert_eq!(floats("albedo.G")[0], 0.5);
+        let ids = Samples::Uint(vec![7, 0, 7, 7, 7, 7]);
+        assert_eq!(image.channel("id"), Some(&ids), "an integer channel");
     }
 }
