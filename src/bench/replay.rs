@@ -22,7 +22,7 @@ use crate::accel::Bvh;
 use crate::packet::lanes::{Mask8, LANES};
 use crate::packet::{Geometry8, Observer8, PacketBackend, Ray8};
 use crate::render::{Accel, PrimaryRays};
-use crate::scalar::{Geometry, Ray, RayKind};
+use crate::scalar::{Directions, Geometry, Ray, RayKind};
 use crate::scene::Scene;
 
 /// One frame's rays, by kind.
@@ -86,7 +86,7 @@ pub fn record(scene: &Scene, bvh: &Bvh) -> Recording {
     let primary = PrimaryRays::new(scene, 0);
     let mut recording = Recording::default();
     let mut scratch = backend.scratch();
-    let mut directions = Vec::new();
+    let mut directions = Directions::default();
     let mut colors = Vec::new();
     for row in 0..scene.render.height {
         directions.clear();

@@ -13,7 +13,7 @@ use super::ray::{Observer8, Ray8, NO_SPHERE};
 use super::shade::{compute_lighting8, reflect_ray8};
 use super::soa::Material8;
 use crate::accel::Bvh;
-use crate::scalar::RayKind;
+use crate::scalar::{Directions, RayKind};
 use crate::scene::{Camera, Light, RenderSettings, Scene};
 
 /// What tracing a frame needs: the geometry, the lights and the render settings.
@@ -204,33 +204,45 @@ impl<'a> PacketBackend<'a> {
     /// of fewer than 8 rays masks its missing lanes.
     pub fn trace_primaries(
         &self,
-        directions: &[Vec3],
+        directions: &Directions,
         colors: &mut [Vec3],
         scratch: &mut Scratch8,
         observer: &mut impl Observer8,
     ) {
         let depth = self.frame.settings.recursion_depth;
-        for (directions, colors) in directions.chunks(LANES).zip(colors.chunks_mut(LANES)) {
-            let primary = self.primary(directions);
+        for (first, colors) in (0..).step_by(LANES).zip(colors.chunks_mut(LANES)) {
+            let primary = self.primary(directions, first, colors.len());
             observer.traced8(RayKind::Primary, &primary);
             let traced = trace_ray8(&self.frame, primary, depth, scratch, observer);
-            colors.copy_from_slice(&traced.to_array()[..colors.len()]);
+            for (color, traced) in colors.iter_mut().zip(traced.to_array()) {
+                *color = traced;
+            }
         }
     }
 
-    /// The packet of primary rays in `directions` (1 to 8 of them).
-    #[inline]
-    fn primary(&self, directions: &[Vec3]) -> Ray8 {
-        // Idle lanes repeat the first ray, so they compute harmless numbers.
-        let mut lanes = [directions[0]; LANES];
-        lanes[..directions.len()].copy_from_slice(directions);
+    /// The packet of the `count` (1 to 8) primary rays of `directions` from `first` on.
+    #[inline(always)]
+    fn primary(&self, directions: &Directions, first: usize, count: usize) -> Ray8 {
+        let lanes = |axis: &[f32]| match axis[first..].first_chunk::<LANES>() {
+            Some(&lanes) if count == LANES => F32x8::new(lanes),
+            // Idle lanes repeat the first ray, so they compute harmless numbers.
+            _ => {
+                let mut lanes = [axis[first]; LANES];
+                lanes[..count].copy_from_slice(&axis[first..first + count]);
+                F32x8::new(lanes)
+            }
+        };
         Ray8 {
             origin: Vec3x8::splat(self.camera.position),
-            direction: Vec3x8::from_array(lanes),
+            direction: Vec3x8 {
+                x: lanes(&directions.x),
+                y: lanes(&directions.y),
+                z: lanes(&directions.z),
+            },
             t_min: F32x8::splat(self.camera.projection_plane),
             t_max: F32x8::splat(f32::INFINITY),
             origin_sphere: U32x8::splat(NO_SPHERE),
-            active: Mask8::first_lanes(directions.len()),
+            active: Mask8::first_lanes(count),
             from_camera: true,
         }
     }

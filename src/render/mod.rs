@@ -16,7 +16,7 @@ use crate::accel::{BuildOptions, Bvh};
 use crate::film::Framebuffer;
 use crate::packet::trace::Scratch8;
 use crate::packet::PacketBackend;
-use crate::scalar::ScalarBackend;
+use crate::scalar::{Directions, ScalarBackend};
 use crate::scene::Scene;
 
 pub mod aov;
@@ -232,7 +232,7 @@ trait Tracer: Sync {
     /// The colour along each primary ray from the camera in direction `directions[i]`.
     fn trace(
         &self,
-        directions: &[Vec3],
+        directions: &Directions,
         colors: &mut [Vec3],
         scratch: &mut Self::Scratch,
         counts: &mut RayCounts,
@@ -242,7 +242,13 @@ trait Tracer: Sync {
 impl Tracer for ScalarBackend<'_> {
     type Scratch = ();
     fn scratch(&self) {}
-    fn trace(&self, directions: &[Vec3], colors: &mut [Vec3], _: &mut (), counts: &mut RayCounts) {
+    fn trace(
+        &self,
+        directions: &Directions,
+        colors: &mut [Vec3],
+        _: &mut (),
+        counts: &mut RayCounts,
+    ) {
         self.trace_primaries(directions, colors, counts);
     }
 }
@@ -254,7 +260,7 @@ impl Tracer for PacketBackend<'_> {
     }
     fn trace(
         &self,
-        directions: &[Vec3],
+        directions: &Directions,
         colors: &mut [Vec3],
         scratch: &mut Scratch8,
         counts: &mut RayCounts,
@@ -269,7 +275,7 @@ const RAYS_PER_BATCH: u32 = 1024;
 
 /// Renders every pixel of `scene` with `tracer`, rows in parallel: each row in batches of
 /// whole pixels, each pixel's samples made here, traced by the backend (8 of them to a packet),
-/// then averaged in sample order.
+/// then averaged in sample order; with one sample, traced straight into the row.
 fn drive(scene: &Scene, primary: &PrimaryRays, tracer: &impl Tracer) -> (Framebuffer, RayCounts) {
     let mut film = Framebuffer::new(scene.render.width, scene.render.height);
     let width = film.width() as usize;
@@ -283,7 +289,7 @@ fn drive(scene: &Scene, primary: &PrimaryRays, tracer: &impl Tracer) -> (Framebu
         .map(|(row, out)| {
             let mut counts = RayCounts::default();
             let mut scratch = tracer.scratch();
-            let mut directions = Vec::new();
+            let mut directions = Directions::default();
             let mut colors = Vec::new();
             for (first, pixels) in (0u32..)
                 .step_by(pixels_per_batch as usize)
@@ -292,9 +298,13 @@ fn drive(scene: &Scene, primary: &PrimaryRays, tracer: &impl Tracer) -> (Framebu
                 directions.clear();
                 let columns = first..first + pixels.len() as u32;
                 primary.directions(row as u32, columns, &mut directions);
-                colors.resize(directions.len(), Vec3::ZERO);
-                tracer.trace(&directions, &mut colors, &mut scratch, &mut counts);
-                average_samples(&colors, samples, pixels);
+                if samples == 1 {
+                    tracer.trace(&directions, pixels, &mut scratch, &mut counts);
+                } else {
+                    colors.resize(directions.len(), Vec3::ZERO);
+                    tracer.trace(&directions, &mut colors, &mut scratch, &mut counts);
+                    average_samples(&colors, samples, pixels);
+                }
             }
             counts
         })
@@ -303,12 +313,8 @@ fn drive(scene: &Scene, primary: &PrimaryRays, tracer: &impl Tracer) -> (Framebu
 }
 
 /// Each pixel of `pixels` as the mean of its `samples` consecutive colours, summed in sample
-/// order (the box filter over the pixel's square). One sample is the pixel itself.
+/// order (the box filter over the pixel's square).
 fn average_samples(colors: &[Vec3], samples: u32, pixels: &mut [Vec3]) {
-    if samples == 1 {
-        pixels.copy_from_slice(colors);
-        return;
-    }
     let count = samples as f32;
     for (pixel, colors) in pixels.iter_mut().zip(colors.chunks_exact(samples as usize)) {
         *pixel = colors.iter().fold(Vec3::ZERO, |sum, &color| sum + color) / count;

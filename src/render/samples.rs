@@ -6,37 +6,64 @@
 //! stratified into `n` slices, so that an edge at any angle, horizontal and vertical ones
 //! included, is met by evenly spread samples. Chosen over plain stratified jitter because it
 //! works for every `n` from 1 to 4096, not only squares, and over a low-discrepancy sequence
-//! because each pixel's pattern is its own permutation, drawn from a hash of the pixel and the
-//! frame: no structure repeats from pixel to pixel to alias against regular scenes. Each sample
-//! is a pure function of (pixel, frame, index), a counter-based hash with no random stream, so
-//! every sample is the same whatever thread, shard or backend computes it.
+//! because each pixel's pattern is its own, drawn from a hash of the pixel and the frame: no
+//! structure repeats from pixel to pixel to alias against regular scenes. A pixel's samples are
+//! a pure function of the pixel and the frame, a counter-based hash with no random stream, so
+//! they are the same whatever thread, shard or backend computes them.
 
 use std::ops::Range;
 
 use glam::Vec3;
 
+use crate::scalar::Directions;
 use crate::scene::{Scene, Viewport};
 
+/// How many samples the permutation tables of a frame hold: 256 pairs of permutations for
+/// up to 256 samples, fewer for more, so that the tables stay within 512 KiB.
+const TABLE_SAMPLES: u32 = 65_536;
+
 /// The samples of every pixel of one frame.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct SamplePattern {
     samples: u32,
-    /// Columns `m` and rows `k` of the grid of cells, `m * k >= samples`.
-    columns: u32,
-    rows: u32,
-    frame: u32,
+    /// The frame number, hashed.
+    frame_seed: u32,
+    /// `tables` permutations of the grid's columns and as many of its rows, each written out
+    /// sample by sample (the permuted column, or row, of sample `s` at `t * samples + s`).
+    cells_x: Vec<f32>,
+    cells_y: Vec<f32>,
+    tables: u32,
+    /// `1 / k`, `1 / m` and `1 / n`.
+    per_row: f32,
+    per_column: f32,
+    per_sample: f32,
 }
 
 impl SamplePattern {
-    /// `samples` points per pixel (at least 1) for frame `frame` of an animation (0 for a still).
+    /// `samples` points per pixel (1 to 4096) for frame `frame` of an animation (0 for a
+    /// still).
     pub fn new(samples: u32, frame: u32) -> SamplePattern {
-        let samples = samples.max(1);
-        let columns = samples.isqrt();
+        let n = samples.clamp(1, crate::scene::MAX_SAMPLES);
+        let (m, frame_seed) = (n.isqrt(), hash(frame));
+        let k = n.div_ceil(m);
+        let tables = (TABLE_SAMPLES / n).clamp(1, 256).next_power_of_two();
+        let table = |axis: u32, length: u32, cell: fn(u32, u32) -> u32| -> Vec<f32> {
+            (0..tables)
+                .flat_map(|t| {
+                    let seed = hash(t ^ hash(frame_seed ^ axis));
+                    (0..n).map(move |s| permute(cell(s, m), length, seed) as f32)
+                })
+                .collect()
+        };
         SamplePattern {
-            samples,
-            columns,
-            rows: samples.div_ceil(columns),
-            frame,
+            samples: n,
+            frame_seed,
+            cells_x: table(0x68bc21eb, m, |s, m| s % m),
+            cells_y: table(0x02e5be93, k, |s, m| s / m),
+            tables,
+            per_row: 1.0 / k as f32,
+            per_column: 1.0 / m as f32,
+            per_sample: 1.0 / n as f32,
         }
     }
 
@@ -44,21 +71,46 @@ impl SamplePattern {
         self.samples
     }
 
-    /// Sample `index` (below [`SamplePattern::samples`]) of pixel (`column`, `row`), as the
-    /// offset from the pixel's point, each coordinate in `[-0.5, 0.5]` (a point may round onto
-    /// the square's far edge).
-    pub fn offset(&self, column: u32, row: u32, index: u32) -> (f32, f32) {
-        let (n, m, k) = (self.samples, self.columns, self.rows);
-        let pixel = hash(column ^ hash(row ^ hash(self.frame)));
-        let s = permute(index, n, pixel.wrapping_mul(0x51633e2d));
-        let cell_x = permute(s % m, m, pixel.wrapping_mul(0x68bc21eb));
-        let cell_y = permute(s / m, k, pixel.wrapping_mul(0x02e5be93));
-        let jitter_x = unit_float(s, pixel.wrapping_mul(0x967a889b));
-        let jitter_y = unit_float(s, pixel.wrapping_mul(0x368cc8b7));
-        let (m, k, n) = (m as f32, k as f32, n as f32);
-        let x = (cell_x as f32 + (cell_y as f32 + jitter_x) / k) / m;
-        let y = (s as f32 + jitter_y) / n;
-        (x - 0.5, y - 0.5)
+    /// Appends to `out` the direction `direction(dx, dy)` of each sample of pixel (`column`,
+    /// `row`), in a fixed order, `(dx, dy)` its offset from the pixel's point, each coordinate
+    /// in `[-0.5, 0.5]` (a point may round onto the square's far edge).
+    ///
+    /// Sample `s` is Kensler's with three changes, none of which touches the stratification.
+    /// The samples come in row-major order of the grid (his first permutation, of the order in
+    /// which they are drawn, is left out: they are averaged, so their order is only that of
+    /// the sum, which is fixed either way). Each pixel takes its permutation of the grid's
+    /// columns and the one of its rows from the frame's tables, by a hash of the pixel, rather
+    /// than permuting afresh: 256 x 256 pairs for up to 256 samples, and the jitters, hashed
+    /// from the pixel and `s`, make every pixel's points its own. And the loop over the
+    /// samples is plain arithmetic on consecutive table entries, which the compiler vectorises.
+    #[inline]
+    pub fn directions(
+        &self,
+        column: u32,
+        row: u32,
+        out: &mut Directions,
+        direction: impl Fn(f32, f32) -> Vec3,
+    ) {
+        let n = self.samples as usize;
+        let pixel = hash(column ^ hash(row ^ self.frame_seed));
+        let pick = |bits: u32| (bits & (self.tables - 1)) as usize * n;
+        let (table_x, table_y) = (pick(pixel), pick(pixel >> 16));
+        let cells_x = &self.cells_x[table_x..table_x + n];
+        let cells_y = &self.cells_y[table_y..table_y + n];
+        let (seed_x, seed_y) = (
+            pixel.wrapping_mul(0x967a889b),
+            pixel.wrapping_mul(0x368cc8b7),
+        );
+        let (per_row, per_column, per_sample) = (self.per_row, self.per_column, self.per_sample);
+        let cells = cells_x.iter().zip(cells_y);
+        out.extend_from(cells.enumerate(), |(s, (&cell_x, &cell_y))| {
+            let s = s as u32;
+            let jitter_x = unit_float(s, seed_x);
+            let jitter_y = unit_float(s, seed_y);
+            let x = (cell_x + (cell_y + jitter_x) * per_row) * per_column;
+            let y = (s as f32 + jitter_y) * per_sample;
+            direction(x - 0.5, y - 0.5)
+        });
     }
 }
 
@@ -122,18 +174,26 @@ fn hash(mut x: u32) -> u32 {
 }
 
 /// The primary rays of a frame: from the camera through each sample of each pixel.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct PrimaryRays {
     viewport: Viewport,
     pattern: SamplePattern,
+    /// How a direction changes with one canvas unit along x and along y: a sample's
+    /// direction is its pixel's plus its offsets times these.
+    step_x: Vec3,
+    step_y: Vec3,
 }
 
 impl PrimaryRays {
     /// The primary rays of frame `frame` of `scene`, with the scene's samples per pixel.
     pub fn new(scene: &Scene, frame: u32) -> PrimaryRays {
+        let viewport = Viewport::new(&scene.camera, scene.render.width, scene.render.height);
+        let rotation = viewport.rotation;
         PrimaryRays {
-            viewport: Viewport::new(&scene.camera, scene.render.width, scene.render.height),
+            viewport,
             pattern: SamplePattern::new(scene.render.samples, frame),
+            step_x: rotation.x_axis * (viewport.viewport_width / viewport.width),
+            step_y: rotation.y_axis * (viewport.viewport_height / viewport.height),
         }
     }
 
@@ -144,18 +204,17 @@ impl PrimaryRays {
     /// Appends to `out` the directions of the samples of pixels `columns` of row `row`, pixel
     /// by pixel, each pixel's in sample order. With one sample, the direction is the book's,
     /// through the pixel's point itself.
-    pub fn directions(&self, row: u32, columns: Range<u32>, out: &mut Vec<Vec3>) {
+    pub fn directions(&self, row: u32, columns: Range<u32>, out: &mut Directions) {
         let viewport = &self.viewport;
         if self.samples() == 1 {
-            out.extend(columns.map(|column| viewport.direction(column, row)));
+            out.extend_from(columns, |column| viewport.direction(column, row));
             return;
         }
         for column in columns {
-            let (x, y) = viewport.canvas_point(column, row);
-            out.extend((0..self.samples()).map(|index| {
-                let (dx, dy) = self.pattern.offset(column, row, index);
-                viewport.direction_through(x + dx, y + dy)
-            }));
+            let center = viewport.direction(column, row);
+            self.pattern.directions(column, row, out, |dx, dy| {
+                center + self.step_x * dx + self.step_y * dy
+            });
         }
     }
 
@@ -169,6 +228,14 @@ impl PrimaryRays {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn offsets(pattern: &SamplePattern, column: u32, row: u32) -> Vec<(f32, f32)> {
+        let mut offsets = Directions::default();
+        pattern.directions(column, row, &mut offsets, |dx, dy| Vec3::new(dx, dy, 0.0));
+        (0..offsets.len())
+            .map(|i| (offsets.x[i], offsets.y[i]))
+            .collect()
+    }
 
     #[test]
     fn permute_is_a_bijection_for_every_length() {
@@ -185,32 +252,48 @@ mod tests {
     }
 
     /// One point in each of the `n` slices of y and, where the grid is full (`m * k = n`), in
-    /// each cell of the grid and each of the `n` slices of x: the stratification that makes the
-    /// pattern correlated multi-jittered.
+    /// each of the `n` slices of x and each cell of the grid: the stratification that makes the
+    /// pattern correlated multi-jittered. A jitter within an ulp of 1 can round a point onto
+    /// the next slice's boundary; such points count for the slice they belong to.
     #[test]
     fn samples_are_stratified_in_the_grid_and_in_both_axes() {
-        for samples in [4, 9, 16, 7, 10, 12, 64, 100] {
+        /// Whether the `i`-th smallest of `values` lies in the `i`-th of `n` slices of [0, 1].
+        fn one_per_slice(mut values: Vec<f32>, n: usize) -> bool {
+            values.sort_by(f32::total_cmp);
+            let slack = 1e-6 * n as f32;
+            (values.iter().enumerate())
+                .all(|(i, &v)| (v * n as f32 - (i as f32 + 0.5)).abs() <= 0.5 + slack)
+        }
+        for samples in [4, 9, 16, 7, 10, 12, 64, 100, 4095, 4096] {
             let pattern = SamplePattern::new(samples, 3);
-            let (m, k) = (pattern.columns, pattern.rows);
-            let slice = |v: f32, n: u32| ((v * n as f32) as u32).min(n - 1) as usize;
+            let m = (samples as usize).isqrt();
+            let k = (samples as usize).div_ceil(m);
             for (column, row) in [(0, 0), (17, 5), (1919, 1079)] {
-                let points: Vec<(f32, f32)> = (0..samples)
-                    .map(|i| pattern.offset(column, row, i))
+                let points: Vec<(f32, f32)> = offsets(&pattern, column, row)
+                    .into_iter()
                     .map(|(x, y)| (x + 0.5, y + 0.5))
                     .collect();
-                let mut slices_y = vec![0; samples as usize];
-                let mut slices_x = vec![0; samples as usize];
-                let mut cells = vec![0; (m * k) as usize];
-                for &(x, y) in &points {
-                    assert!((0.0..=1.0).contains(&x) && (0.0..=1.0).contains(&y));
-                    slices_y[slice(y, samples)] += 1;
-                    slices_x[slice(x, samples)] += 1;
-                    cells[slice(y, k) * m as usize + slice(x, m)] += 1;
-                }
-                assert!(slices_y.iter().all(|&c| c == 1), "{samples}: y slices");
-                if m * k == samples {
-                    assert!(slices_x.iter().all(|&c| c == 1), "{samples}: x slices");
-                    assert!(cells.iter().all(|&c| c == 1), "{samples}: cells");
+                assert_eq!(points.len(), samples as usize);
+                assert!(points
+                    .iter()
+                    .all(|&(x, y)| (0.0..=1.0).contains(&x) && (0.0..=1.0).contains(&y)));
+                let (xs, ys): (Vec<f32>, Vec<f32>) = points.iter().copied().unzip();
+                assert!(one_per_slice(ys, samples as usize), "{samples}: y slices");
+                if m * k == samples as usize {
+                    assert!(one_per_slice(xs, samples as usize), "{samples}: x slices");
+                    for cell_row in 0..k {
+                        // The points of each row of cells: one in each of its columns.
+                        let row_points: Vec<f32> = points
+                            .iter()
+                            .filter(|&&(_, y)| ((y * k as f32) as usize).min(k - 1) == cell_row)
+                            .map(|&(x, _)| x)
+                            .collect();
+                        assert_eq!(row_points.len(), m, "{samples}: row {cell_row}");
+                        assert!(
+                            one_per_slice(row_points, m),
+                            "{samples}: cells of row {cell_row}"
+                        );
+                    }
                 }
             }
         }
@@ -220,7 +303,12 @@ mod tests {
     fn each_pixel_and_frame_has_its_own_pattern() {
         let a = SamplePattern::new(16, 0);
         let b = SamplePattern::new(16, 1);
-        let first = |p: &SamplePattern, column, row| p.offset(column, row, 0);
+        assert_ne!(
+            offsets(&a, 0, 0),
+            offsets(&a, 1, 0),
+            "whole patterns differ"
+        );
+        let first = |p: &SamplePattern, column, row| offsets(p, column, row)[0];
         assert_ne!(first(&a, 0, 0), first(&a, 1, 0));
         assert_ne!(first(&a, 0, 0), first(&a, 0, 1));
         assert_ne!(first(&a, 5, 5), first(&b, 5, 5));
@@ -243,9 +331,10 @@ mod tests {
         let rays = PrimaryRays::new(&scene, 2);
         let (mut offsets_x, mut offsets_y) = (Vec::new(), Vec::new());
         for row in 0..5 {
-            let mut directions = Vec::new();
+            let mut directions = Directions::default();
             rays.directions(row, 2..9, &mut directions);
             assert_eq!(directions.len(), 7 * 7);
+            let directions: Vec<Vec3> = (0..49).map(|i| directions.get(i)).collect();
             for (column, samples) in (2..9).zip(directions.chunks(7)) {
                 let (x, y) = viewport.canvas_point(column, row);
                 for &direction in samples {
@@ -272,8 +361,8 @@ mod tests {
     #[test]
     fn the_samples_of_a_pixel_average_to_its_point() {
         let pattern = SamplePattern::new(4096, 0);
-        let (sum_x, sum_y) = (0..4096)
-            .map(|i| pattern.offset(7, 9, i))
+        let (sum_x, sum_y) = offsets(&pattern, 7, 9)
+            .into_iter()
             .fold((0.0f64, 0.0f64), |(sx, sy), (x, y)| {
                 (sx + f64::from(x), sy + f64::from(y))
             });

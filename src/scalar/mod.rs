@@ -12,5 +12,5 @@ pub mod shade;
 pub mod trace;
 
 pub use geometry::Geometry;
-pub use ray::{Hit, Observer, Ray, RayCounts, RayKind};
+pub use ray::{Directions, Hit, Observer, Ray, RayCounts, RayKind};
 pub use trace::{trace_ray, Frame, ScalarBackend};

@@ -28,6 +28,58 @@ impl Ray {
     }
 }
 
+/// Directions of primary rays as a structure of arrays: the driver fills it, a packet loads
+/// 8 directions from it as three vector loads, the scalar backend reads one at a time.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Directions {
+    pub x: Vec<f32>,
+    pub y: Vec<f32>,
+    pub z: Vec<f32>,
+}
+
+impl Directions {
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    pub fn clear(&mut self) {
+        self.x.clear();
+        self.y.clear();
+        self.z.clear();
+    }
+
+    /// Appends `direction(item)` for each item of `items`, in a loop the compiler can
+    /// vectorise when `direction` is plain arithmetic.
+    #[inline]
+    pub fn extend_from<T>(
+        &mut self,
+        items: impl ExactSizeIterator<Item = T>,
+        direction: impl Fn(T) -> Vec3,
+    ) {
+        let start = self.len();
+        for axis in [&mut self.x, &mut self.y, &mut self.z] {
+            axis.resize(start + items.len(), 0.0);
+        }
+        let axes = self.x[start..]
+            .iter_mut()
+            .zip(&mut self.y[start..])
+            .zip(&mut self.z[start..]);
+        for (((x, y), z), item) in axes.zip(items) {
+            let value = direction(item);
+            (*x, *y, *z) = (value.x, value.y, value.z);
+        }
+    }
+
+    #[inline]
+    pub fn get(&self, index: usize) -> Vec3 {
+        Vec3::new(self.x[index], self.y[index], self.z[index])
+    }
+}
+
 /// The closest intersection of a ray: which sphere, and where along the ray.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hit {

@@ -3,7 +3,7 @@
 use glam::Vec3;
 
 use super::geometry::Geometry;
-use super::ray::{Observer, Ray, RayKind};
+use super::ray::{Directions, Observer, Ray, RayKind};
 use super::shade::{compute_lighting, reflect_ray};
 use crate::accel::Bvh;
 use crate::scene::{Camera, Light, RenderSettings, Scene, Sphere};
@@ -108,13 +108,14 @@ impl<'a> ScalarBackend<'a> {
     /// into `colors[i]`, telling `observer` of every ray.
     pub fn trace_primaries(
         &self,
-        directions: &[Vec3],
+        directions: &Directions,
         colors: &mut [Vec3],
         observer: &mut impl Observer,
     ) {
         let camera = self.camera;
         let depth = self.frame.settings.recursion_depth;
-        for (&direction, color) in directions.iter().zip(colors) {
+        for (index, color) in colors.iter_mut().enumerate().take(directions.len()) {
+            let direction = directions.get(index);
             let ray = Ray::primary(camera.position, direction, camera.projection_plane);
             observer.traced(RayKind::Primary, &ray);
             *color = trace_ray(&self.frame, &ray, depth, observer);
