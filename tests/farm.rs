@@ -208,6 +208,7 @@ fn stats_json_logs_every_image_rendered_skipped_or_failed() {
         "width",
         "height",
         "recursion_depth",
+        "samples",
         "backend",
         "simd",
         "threads",
@@ -220,6 +221,7 @@ fn stats_json_logs_every_image_rendered_skipped_or_failed() {
         assert!(rendered.get(key).is_some(), "{key} missing from {rendered}");
     }
     assert_eq!(rendered["width"], 16);
+    assert_eq!(rendered["samples"], 1);
     assert!(
         records[5]["error"].as_str().unwrap().contains("5.png"),
         "{}",

@@ -472,8 +472,12 @@ fn summary_line(
         ),
         _ => String::new(),
     };
+    let samples = match stats.samples {
+        1 => String::new(),
+        samples => format!(" at {samples} samples per pixel"),
+    };
     format!(
-        "{}: {}x{} {} ({}) on {}: {accel}{} primary + {} shadow + {} reflection rays in {:.3} s, {:.1} Mrays/s",
+        "{}: {}x{}{samples} {} ({}) on {}: {accel}{} primary + {} shadow + {} reflection rays in {:.3} s, {:.1} Mrays/s",
         output.display(),
         scene.render.width,
         scene.render.height,
@@ -508,6 +512,7 @@ fn figures_json(
         ("width", json!(scene.render.width)),
         ("height", json!(scene.render.height)),
         ("recursion_depth", json!(scene.render.recursion_depth)),
+        ("samples", json!(stats.samples)),
         ("backend", json!(backend.name())),
         ("simd", json!(simd_of(backend))),
         ("threads", json!(threads)),
