@@ -1,6 +1,7 @@
 //! The f32 framebuffer, its 8-bit image, atomic PNG/PPM/EXR output, and image comparison.
 
 pub mod exr;
+#[doc(hidden)]
 pub mod partial;
 
 use std::fs::File;

@@ -2,8 +2,8 @@
 //!
 //! The driver builds the frame's acceleration structure (or the plain loop's single leaf),
 //! then hands rows to rayon's pool. For each pixel it makes the primary rays through its
-//! samples ([`samples`]), has the backend trace them, and averages their colours into the f32
-//! framebuffer; the backends only trace the rays they are given. Every pixel depends only on
+//! samples (correlated multi-jittered), has the backend trace them, and averages their colours
+//! into the f32 framebuffer; the backends only trace the rays they are given. Every pixel depends only on
 //! the scene and the frame number, so the image is the same whatever the thread count, the
 //! backend and the tree.
 
@@ -20,10 +20,10 @@ use crate::scalar::{Directions, ScalarBackend};
 use crate::scene::Scene;
 
 pub mod aov;
-pub mod samples;
+pub(crate) mod samples;
 
 pub use aov::{Aov, AovPixel, AovSet, Aovs};
-pub use samples::{PrimaryRays, SamplePattern};
+pub(crate) use samples::PrimaryRays;
 
 pub use crate::scalar::RayCounts;
 
@@ -115,7 +115,8 @@ impl RenderStats {
 }
 
 /// The tree `accel` asks for over `scene`'s spheres, built on the current rayon pool, and what
-/// it took.
+/// it took. (For the benchmarks and tests: a render builds its own.)
+#[doc(hidden)]
 pub fn build(scene: &Scene, accel: Accel) -> (Bvh, AccelStats) {
     let start = Instant::now();
     let accel = accel.resolve(scene.spheres.len());
@@ -187,6 +188,23 @@ pub struct Rendered {
 }
 
 /// Renders `scene` as `options` say.
+///
+/// ```
+/// use raypack::{render, scene::book, Backend, RenderOptions};
+///
+/// let mut scene = book::reflections();
+/// (scene.render.width, scene.render.height) = (32, 24);
+/// let packet = render(&scene, &RenderOptions::default())?;
+/// let scalar = render(&scene, &RenderOptions::new(Backend::Scalar, raypack::Accel::None))?;
+/// // The two backends agree bit for bit, and count the same rays.
+/// assert_eq!(packet.framebuffer, scalar.framebuffer);
+/// assert_eq!(packet.stats.rays, scalar.stats.rays);
+///
+/// scene.render.samples = 0;
+/// let error = render(&scene, &RenderOptions::default()).unwrap_err();
+/// assert!(error.to_string().contains("render.samples"));
+/// # Ok::<(), raypack::Error>(())
+/// ```
 ///
 /// # Errors
 ///
