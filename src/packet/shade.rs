@@ -1,6 +1,7 @@
 //! ComputeLighting for 8 hit points at once: every light's terms in every lane, kept by mask
 //! where the scalar code would have taken the branch.
 
+use super::intersect::direction_scale8;
 use super::lanes::{from_bits, to_bits, F32x8, I32x8, Mask8, U32x8, Vec3x8};
 use super::ray::{Observer8, Ray8};
 use super::trace::{Frame8, Surface8};
@@ -27,8 +28,7 @@ pub fn compute_lighting8(
     } = *surface;
     let has_specular: Mask8 = specular.simd_ge(F32x8::ZERO).into();
     let mut intensity = F32x8::ZERO;
-    let length_n = normal.length();
-    let length_v = view.length();
+    let inverse_length_v = direction_scale8(view).1.sqrt();
     for (light, last_blocker) in frame.lights.iter().zip(last_blocker) {
         let (light_intensity, vec_l, t_max) = match *light {
             Light::Ambient { intensity: ambient } => {
@@ -68,25 +68,64 @@ pub fn compute_lighting8(
             }
         }
 
-        let n_dot_l = normal.dot(vec_l);
-        let diffuse = unblocked & n_dot_l.simd_gt(F32x8::ZERO).into();
-        intensity = diffuse.select(
-            intensity + light_intensity * n_dot_l / (length_n * vec_l.length()),
-            intensity,
-        );
+        let inverse_length_l = direction_scale8(vec_l).1.sqrt();
+        let (lanes, term) = diffuse_term8(light_intensity, normal, vec_l, inverse_length_l);
+        intensity = (unblocked & lanes).select(intensity + term, intensity);
 
         let highlight = unblocked & has_specular;
         if highlight.any() {
-            let vec_r = reflect_ray8(vec_l, normal);
-            let r_dot_v = vec_r.dot(view);
-            let highlight = highlight & r_dot_v.simd_gt(F32x8::ZERO).into();
-            intensity = highlight.select(
-                intensity + light_intensity * pow8(r_dot_v / (vec_r.length() * length_v), specular),
-                intensity,
+            let inverse_lengths = inverse_length_l * inverse_length_v;
+            let specular = specular_term8(
+                light_intensity,
+                normal,
+                vec_l,
+                view,
+                inverse_lengths,
+                specular,
+                highlight,
             );
+            if let Some((lanes, term)) = specular {
+                intensity = lanes.select(intensity + term, intensity);
+            }
         }
     }
     intensity
+}
+
+/// The diffuse term of a light in each lane, and the lanes where `N.L > 0` (the scalar
+/// `diffuse_term`).
+#[inline(always)]
+pub fn diffuse_term8(
+    light_intensity: F32x8,
+    normal: Vec3x8,
+    vec_l: Vec3x8,
+    inverse_length_l: F32x8,
+) -> (Mask8, F32x8) {
+    let n_dot_l = normal.dot(vec_l);
+    let lanes = n_dot_l.simd_gt(F32x8::ZERO).into();
+    (lanes, light_intensity * (n_dot_l * inverse_length_l))
+}
+
+/// The specular term of a light in the lanes of `highlight` where `R.V > 0`, and those lanes,
+/// or `None` where there are none: then no lane needs `pow` (the scalar `specular_term`).
+#[inline(always)]
+pub fn specular_term8(
+    light_intensity: F32x8,
+    normal: Vec3x8,
+    vec_l: Vec3x8,
+    view: Vec3x8,
+    inverse_lengths: F32x8,
+    exponent: F32x8,
+    highlight: Mask8,
+) -> Option<(Mask8, F32x8)> {
+    let r_dot_v = reflect_ray8(vec_l, normal).dot(view);
+    let lanes = highlight & r_dot_v.simd_gt(F32x8::ZERO).into();
+    lanes.any().then(|| {
+        (
+            lanes,
+            light_intensity * pow8(r_dot_v * inverse_lengths, exponent),
+        )
+    })
 }
 
 /// The book's ReflectRay: `ray` mirrored about `normal`, `2 N (N.R) - R`.

@@ -84,7 +84,6 @@ pub fn trace_ray8(
         last_blocker,
     } = scratch;
     let background = Vec3x8::splat(frame.settings.background);
-    let epsilon = F32x8::splat(frame.settings.epsilon);
     let mut ray = ray;
     let mut used = 0;
     for level in &mut levels[..=depth as usize] {
@@ -120,15 +119,7 @@ pub fn trace_ray8(
                 bounced = hit_mask & reflective.simd_gt(F32x8::ZERO).into();
             }
             if bounced.any() {
-                ray = Ray8 {
-                    origin: surface.point,
-                    direction: reflect_ray8(surface.view, surface.normal),
-                    t_min: epsilon,
-                    t_max: F32x8::splat(f32::INFINITY),
-                    origin_sphere,
-                    active: bounced,
-                    from_camera: false,
-                };
+                ray = reflected_ray8(frame.settings, &surface, origin_sphere, bounced);
                 observer.traced8(RayKind::Reflection, &ray);
             }
         }
@@ -145,13 +136,38 @@ pub fn trace_ray8(
     let levels = &levels[..used];
     let (last, rest) = levels.split_last().expect("at least one level is traced");
     rest.iter().rev().fold(last.color, |reflected, level| {
-        let r = level.reflective;
         Vec3x8::select(
             level.bounced,
-            level.color * (F32x8::ONE - r) + reflected * r,
+            combine8(level.color, reflected, level.reflective),
             level.color,
         )
     })
+}
+
+/// The rays mirrored at `surface` about its normals, leaving the spheres `origin_sphere`, the
+/// lanes `bounced` active (the scalar `reflected_ray`).
+#[inline]
+pub fn reflected_ray8(
+    settings: &RenderSettings,
+    surface: &Surface8,
+    origin_sphere: U32x8,
+    bounced: Mask8,
+) -> Ray8 {
+    Ray8 {
+        origin: surface.point,
+        direction: reflect_ray8(surface.view, surface.normal),
+        t_min: F32x8::splat(settings.epsilon),
+        t_max: F32x8::splat(f32::INFINITY),
+        origin_sphere,
+        active: bounced,
+        from_camera: false,
+    }
+}
+
+/// `local (1 - r) + reflected r`, lane by lane (the scalar `combine`).
+#[inline]
+pub fn combine8(local_color: Vec3x8, reflected_color: Vec3x8, reflective: F32x8) -> Vec3x8 {
+    local_color * (F32x8::ONE - reflective) + reflected_color * reflective
 }
 
 /// Where each lane's ray meets its sphere (the scalar `Surface`, lane by lane).

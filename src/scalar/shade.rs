@@ -2,6 +2,7 @@
 
 use glam::Vec3;
 
+use super::intersect::direction_scale;
 use super::ray::{Observer, Ray, RayKind};
 use super::trace::{Frame, Surface};
 use crate::scene::Light;
@@ -9,6 +10,13 @@ use crate::scene::Light;
 /// The light intensity arriving at `surface`, summed over the scene's lights in order, as the
 /// book's ComputeLighting does. `origin_sphere` is the sphere the surface belongs to, for its
 /// shadow rays; `observer` is told of each shadow ray.
+///
+/// The book divides `N.L` by `|N| |L|` and `R.V` by `|R| |V|`. Here `N` is already a unit
+/// vector (see `Surface::of`), and so `|R| = |L|` (a reflection about a unit normal keeps a
+/// vector's length): one `1 / |L|` per light serves both terms, and one `1 / |V|` each hit. Both are
+/// `sqrt(1 / (D.D))` of the ray concerned, whose `1 / (D.D)` the intersection computes anyway
+/// ([`direction_scale`]), so a light costs one square root instead of two square roots and two
+/// divisions.
 pub fn compute_lighting(
     frame: &Frame,
     surface: &Surface,
@@ -22,8 +30,7 @@ pub fn compute_lighting(
         view,
     } = *surface;
     let mut intensity = 0.0;
-    let length_n = normal.length(); // 1 up to rounding; the book divides by it all the same
-    let length_v = view.length();
+    let inverse_length_v = direction_scale(view).1.sqrt();
     for light in frame.lights {
         let Some(shadow_ray) = shadow_ray(frame, point, light, origin_sphere) else {
             // Ambient light reaches every point, unshadowed.
@@ -38,21 +45,52 @@ pub fn compute_lighting(
         }
         let light_intensity = light.intensity();
         let vec_l = shadow_ray.direction;
-
-        let n_dot_l = normal.dot(vec_l);
-        if n_dot_l > 0.0 {
-            intensity += light_intensity * n_dot_l / (length_n * vec_l.length());
+        let inverse_length_l = direction_scale(vec_l).1.sqrt();
+        if let Some(term) = diffuse_term(light_intensity, normal, vec_l, inverse_length_l) {
+            intensity += term;
         }
-
         if let Some(exponent) = specular {
-            let vec_r = reflect_ray(vec_l, normal);
-            let r_dot_v = vec_r.dot(view);
-            if r_dot_v > 0.0 {
-                intensity += light_intensity * pow(r_dot_v / (vec_r.length() * length_v), exponent);
+            let inverse_lengths = inverse_length_l * inverse_length_v;
+            if let Some(term) = specular_term(
+                light_intensity,
+                normal,
+                vec_l,
+                view,
+                inverse_lengths,
+                exponent,
+            ) {
+                intensity += term;
             }
         }
     }
     intensity
+}
+
+/// The diffuse term of a light, `I (N.L) / |L|` for a unit `N`, where `N.L > 0`.
+#[inline]
+pub fn diffuse_term(
+    light_intensity: f32,
+    normal: Vec3,
+    vec_l: Vec3,
+    inverse_length_l: f32,
+) -> Option<f32> {
+    let n_dot_l = normal.dot(vec_l);
+    (n_dot_l > 0.0).then_some(light_intensity * (n_dot_l * inverse_length_l))
+}
+
+/// The specular term of a light, `I ((R.V) / (|L| |V|))^exponent`, where `R.V > 0`.
+/// `inverse_lengths` is `1 / (|L| |V|)`.
+#[inline]
+pub fn specular_term(
+    light_intensity: f32,
+    normal: Vec3,
+    vec_l: Vec3,
+    view: Vec3,
+    inverse_lengths: f32,
+    exponent: f32,
+) -> Option<f32> {
+    let r_dot_v = reflect_ray(vec_l, normal).dot(view);
+    (r_dot_v > 0.0).then(|| light_intensity * pow(r_dot_v * inverse_lengths, exponent))
 }
 
 /// The shadow ray from `point` towards `light`: `L = position - P` with `t_max = 1` for a point

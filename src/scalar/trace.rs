@@ -44,15 +44,31 @@ pub fn trace_ray(frame: &Frame, ray: &Ray, depth: u32, observer: &mut impl Obser
     if depth == 0 || reflective <= 0.0 {
         return local_color;
     }
-    let reflected_ray = Ray {
-        origin: surface.point,
-        direction: reflect_ray(surface.view, surface.normal),
-        t_min: frame.settings.epsilon,
-        t_max: f32::INFINITY,
-        origin_sphere,
-    };
+    let reflected_ray = reflected_ray(frame.settings, &surface, origin_sphere);
     observer.traced(RayKind::Reflection, &reflected_ray);
     let reflected_color = trace_ray(frame, &reflected_ray, depth - 1, observer);
+    combine(local_color, reflected_color, reflective)
+}
+
+/// The ray mirrored at `surface` about its normal, leaving sphere `origin_sphere`.
+#[inline]
+pub fn reflected_ray(
+    settings: &RenderSettings,
+    surface: &Surface,
+    origin_sphere: Option<u32>,
+) -> Ray {
+    Ray {
+        origin: surface.point,
+        direction: reflect_ray(surface.view, surface.normal),
+        t_min: settings.epsilon,
+        t_max: f32::INFINITY,
+        origin_sphere,
+    }
+}
+
+/// The book's mix of a surface's own colour with what it reflects: `local (1 - r) + reflected r`.
+#[inline]
+pub fn combine(local_color: Vec3, reflected_color: Vec3, reflective: f32) -> Vec3 {
     local_color * (1.0 - reflective) + reflected_color * reflective
 }
 
