@@ -15,8 +15,8 @@ test's sphere intersections count as shadow tests, not as intersection.
     perf record -e cpu-clock -F 20000 -o perf.data -- target/prof/release/raypack render ...
     benches/stage-profile.py target/prof/release/raypack perf perf.data
 
-Prints one row per stage: its share of the instructions (callgrind) or of the samples (perf)
-of the whole process, and of the binary's own code.
+Prints one row per stage: its instructions (callgrind) or time samples (perf), and its share
+of the trace, the part of the run that the render's Mrays/s figure times.
 """
 
 import os
@@ -43,6 +43,11 @@ STAGES = [
     ("trace control", r"/trace::trace_ray$"),
     ("primary rays, rows", r"(/ray::primary|/camera::direction|/trace::trace_row)$"),
 ]
+
+
+# What the render's timing leaves out: the film's conversion to 8 bits, the image file, the
+# command line.
+UNTIMED = "film, output, driver (untimed)"
 
 
 def samples_from_callgrind(path, binary):
@@ -122,7 +127,7 @@ def stage_of(chain):
         for stage, pattern in STAGES:
             if re.search(pattern, frame):
                 return stage
-    return "film, driver, other"
+    return UNTIMED
 
 
 def main():
@@ -136,13 +141,15 @@ def main():
     by_stage = Counter()
     for address, count in counts.items():
         by_stage[stage_of(chains.get(address, []))] += count
-    own = sum(by_stage.values())
+    traced = sum(count for stage, count in by_stage.items() if stage != UNTIMED)
     unit = "instructions" if kind == "callgrind" else "samples"
-    print(f"{total} {unit} in all, {own} in {binary}")
-    print(f"| stage | {unit} | of all | of the binary |")
-    print("|---|---:|---:|---:|")
+    print(f"{total} {unit} in all, {traced} in the trace (the timed part)")
+    print(f"| stage | {unit} | of the trace |")
+    print("|---|---:|---:|")
     for stage, count in by_stage.most_common():
-        print(f"| {stage} | {count} | {100 * count / total:.1f}% | {100 * count / own:.1f}% |")
+        if stage != UNTIMED:
+            print(f"| {stage} | {count} | {100 * count / traced:.1f}% |")
+    print(f"| ({UNTIMED}) | {by_stage[UNTIMED]} | |")
 
 
 if __name__ == "__main__":
