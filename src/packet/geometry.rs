@@ -40,12 +40,22 @@ impl<'a> Geometry8<'a> {
     /// the lower index of equally near ones.
     #[inline(always)]
     pub fn closest_hit8(&self, ray: &Ray8) -> Hit8 {
+        // A tree of one leaf holds its spheres in scene order (a build permutes them only to
+        // split), and in index order a strictly closer root is the whole rule. The two cases
+        // are separate loops, so the sphere loop does not ask which one it is in at every root.
+        if self.bvh.nodes.len() == 1 {
+            self.closest_hit_in8::<true>(ray)
+        } else {
+            self.closest_hit_in8::<false>(ray)
+        }
+    }
+
+    /// [`Geometry8::closest_hit8`] in a tree of one leaf (`ONE_LEAF`) or of several.
+    #[inline(always)]
+    fn closest_hit_in8<const ONE_LEAF: bool>(&self, ray: &Ray8) -> Hit8 {
         let scale = direction_scale8(ray.direction);
         let mut closest_sphere = U32x8::splat(NO_SPHERE);
         let mut closest_t = ray.t_max;
-        // A tree of one leaf holds its spheres in scene order (a build permutes them only to
-        // split), and in index order a strictly closer root is the whole rule.
-        let one_leaf = self.bvh.nodes.len() == 1;
         self.traverse8(ray, ray.active, |leaf, lanes| {
             for sphere in &self.spheres.constants[leaf] {
                 let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, scale, sphere, lanes) else {
@@ -56,7 +66,7 @@ impl<'a> Geometry8<'a> {
                     // (t, id) < (closest_t, closest_sphere); nothing ties with "no hit yet" at
                     // t_max, since no id is below NO_SPHERE (see `id_below`).
                     let mut closer = Mask8::from(t.simd_lt(closest_t));
-                    if !one_leaf {
+                    if !ONE_LEAF {
                         closer |= Mask8::from(t.simd_eq(closest_t)) & id_below(id, closest_sphere);
                     }
                     let closer = hit & Mask8::from(ray.t_min.simd_lt(t)) & closer;
