@@ -120,12 +120,13 @@ pub fn specular_term8(
 ) -> Option<(Mask8, F32x8)> {
     let r_dot_v = reflect_ray8(vec_l, normal).dot(view);
     let lanes = highlight & r_dot_v.simd_gt(F32x8::ZERO).into();
-    lanes.any().then(|| {
-        (
-            lanes,
-            light_intensity * pow8(r_dot_v * inverse_lengths, exponent),
-        )
-    })
+    if !lanes.any() {
+        return None;
+    }
+    // Where every such lane's power is invisible (0, as the scalar `pow` returns it), the
+    // term adds 0 and changes nothing.
+    let power = pow8_in(r_dot_v * inverse_lengths, exponent, lanes)?;
+    Some((lanes, light_intensity * power))
 }
 
 /// The book's ReflectRay: `ray` mirrored about `normal`, `2 N (N.R) - R`.
@@ -136,6 +137,14 @@ pub fn reflect_ray8(ray: Vec3x8, normal: Vec3x8) -> Vec3x8 {
 
 /// `x^n` lane by lane: the scalar `pow`, step for step, so the results are bit-identical.
 pub fn pow8(x: F32x8, n: F32x8) -> F32x8 {
+    pow8_in(x, n, !Mask8::NONE).unwrap_or(F32x8::ZERO)
+}
+
+/// [`pow8`] where only the lanes `lanes` matter, or `None` where each of those is below
+/// `2^-126` and so 0 (the scalar `pow` returns before its exponential there; a packet skips
+/// the exponential when no lane needs it).
+#[inline(always)]
+pub fn pow8_in(x: F32x8, n: F32x8, lanes: Mask8) -> Option<F32x8> {
     use std::f32::consts::{LN_2, LOG2_E, SQRT_2};
     let splat = F32x8::splat;
     let bits = to_bits(x);
@@ -154,6 +163,9 @@ pub fn pow8(x: F32x8, n: F32x8) -> F32x8 {
 
     let y = (n * log2_x).min(F32x8::ZERO);
     let invisible = Mask8::from(y.simd_lt(splat(-126.0)));
+    if !(lanes & !invisible).any() {
+        return None;
+    }
     let k = y.round_ties_even();
     let z = (y - k) * splat(LN_2);
     let z2 = z * z;
@@ -162,5 +174,5 @@ pub fn pow8(x: F32x8, n: F32x8) -> F32x8 {
         + z4 * ((splat(1.0 / 24.0) + z * splat(1.0 / 120.0))
             + z2 * (splat(1.0 / 720.0) + z * splat(1.0 / 5040.0)));
     let scale = from_bits((k.round_int() + I32x8::splat(127)) << 23);
-    invisible.select(F32x8::ZERO, scale * exp_z)
+    Some(invisible.select(F32x8::ZERO, scale * exp_z))
 }
