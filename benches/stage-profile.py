@@ -32,7 +32,7 @@ from collections import Counter
 STAGES = [
     ("shadow tests", r"/geometry::occluded$"),
     ("intersection (closest hit)", r"/geometry::closest_hit$"),
-    ("pow", r"/shade::pow$"),
+    ("pow", r"/shade::(masked_)?pow$"),
     ("diffuse term", r"/shade::diffuse_term$"),
     ("specular term (without pow)", r"/shade::specular_term$"),
     ("lighting: loop, shadow rays", r"/shade::compute_lighting$"),

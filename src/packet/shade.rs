@@ -125,7 +125,7 @@ pub fn specular_term8(
     }
     // Where every such lane's power is invisible (0, as the scalar `pow` returns it), the
     // term adds 0 and changes nothing.
-    let power = pow8_in(r_dot_v * inverse_lengths, exponent, lanes)?;
+    let power = masked_pow8(r_dot_v * inverse_lengths, exponent, lanes)?;
     Some((lanes, light_intensity * power))
 }
 
@@ -137,14 +137,14 @@ pub fn reflect_ray8(ray: Vec3x8, normal: Vec3x8) -> Vec3x8 {
 
 /// `x^n` lane by lane: the scalar `pow`, step for step, so the results are bit-identical.
 pub fn pow8(x: F32x8, n: F32x8) -> F32x8 {
-    pow8_in(x, n, !Mask8::NONE).unwrap_or(F32x8::ZERO)
+    masked_pow8(x, n, !Mask8::NONE).unwrap_or(F32x8::ZERO)
 }
 
 /// [`pow8`] where only the lanes `lanes` matter, or `None` where each of those is below
 /// `2^-126` and so 0 (the scalar `pow` returns before its exponential there; a packet skips
 /// the exponential when no lane needs it).
 #[inline(always)]
-pub fn pow8_in(x: F32x8, n: F32x8, lanes: Mask8) -> Option<F32x8> {
+pub fn masked_pow8(x: F32x8, n: F32x8, lanes: Mask8) -> Option<F32x8> {
     use std::f32::consts::{LN_2, LOG2_E, SQRT_2};
     let splat = F32x8::splat;
     let bits = to_bits(x);
