@@ -98,12 +98,29 @@ impl Format {
 /// (`aovs` must then be empty), or the float colours and `aovs` as EXR. See [`write_image`]
 /// for how the file is written.
 pub fn write(framebuffer: &Framebuffer, aovs: &Aovs, path: &Path) -> Result<()> {
-    match Format::from_path(path)? {
-        Format::Exr => write_atomically(path, |out| exr::write_exr(framebuffer, aovs, out)),
-        _ => {
-            debug_assert!(aovs.set.is_empty(), "AOVs need an EXR output");
-            write_image(&framebuffer.to_rgb8(), path)
+    let format = Format::from_path(path)?;
+    if !aovs.set.is_empty() {
+        if format != Format::Exr {
+            return Err(Error::Other(format!(
+                "{}: AOVs are written only to EXR images",
+                path.display()
+            )));
         }
+        if aovs.pixels.len() != framebuffer.pixels().len() {
+            return Err(Error::Other(format!(
+                "{}: {} AOV pixels for a {}x{} framebuffer",
+                path.display(),
+                aovs.pixels.len(),
+                framebuffer.width(),
+                framebuffer.height()
+            )));
+        }
+    }
+    match format {
+        Format::Exr => write_atomically(path, |out| {
+            exr::write_exr(framebuffer, aovs, out).map_err(|e| exr::codec_error(path, e))
+        }),
+        _ => write_image(&framebuffer.to_rgb8(), path),
     }
 }
 
@@ -130,7 +147,7 @@ pub fn write_image(image: &RgbImage, path: &Path) -> Result<()> {
                 ))
                 .write_image(bytes, width, height, image::ExtendedColorType::Rgb8),
             Format::Exr => {
-                return write_exr_8bit(image, out);
+                return write_exr_8bit(image, out).map_err(|e| exr::codec_error(path, e));
             }
         };
         encoded.map_err(|source| Error::Image {
@@ -141,7 +158,10 @@ pub fn write_image(image: &RgbImage, path: &Path) -> Result<()> {
 }
 
 /// An 8-bit image (a heatmap) as an EXR of its levels / 255.
-fn write_exr_8bit(image: &RgbImage, out: &mut BufWriter<&File>) -> Result<()> {
+fn write_exr_8bit(
+    image: &RgbImage,
+    out: &mut BufWriter<&File>,
+) -> std::result::Result<(), ::exr::error::Error> {
     let mut framebuffer = Framebuffer::new(image.width(), image.height());
     for (pixel, rgb) in framebuffer.pixels_mut().iter_mut().zip(image.pixels()) {
         *pixel = Vec3::from_array(rgb.0.map(f32::from));
@@ -183,10 +203,14 @@ pub fn read_any(path: &Path) -> Result<AnyImage> {
     let is_exr = File::open(path)
         .and_then(|mut file| std::io::Read::read_exact(&mut file, &mut magic))
         .is_ok_and(|()| magic == EXR_MAGIC);
-    if is_exr {
-        exr::read_exr(path).map(AnyImage::Float)
-    } else {
-        read_image(path).map(AnyImage::Rgb8)
+    let named_exr = Format::from_path(path).is_ok_and(|format| format == Format::Exr);
+    match (is_exr, named_exr) {
+        (true, _) => exr::read_exr(path).map(AnyImage::Float),
+        (false, true) if path.is_file() => Err(Error::Other(format!(
+            "{}: not an OpenEXR image (it does not start with the EXR magic number)",
+            path.display()
+        ))),
+        _ => read_image(path).map(AnyImage::Rgb8),
     }
 }
 

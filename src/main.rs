@@ -29,7 +29,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render scenes or animations (the book's reflections demo when none is given) to PNG or PPM.
+    /// Render scenes or animations (the book's reflections demo when none is given) to PNG, PPM or
+    /// EXR.
     #[command(after_help = EXIT_CODES)]
     Render(RenderArgs),
     /// Validate scene files without rendering them.

@@ -112,3 +112,89 @@ fn aov_channels_are_written_and_compared_by_name() {
     assert!(!Path::new(&dir.path().join("h.png")).exists());
     assert_eq!(files_in(dir.path()), ["a.exr", "b.exr"]);
 }
+
+/// The header of a scanline EXR image of `width` x `height` pixels and one half-float channel,
+/// and no pixels: what a hostile or broken file can claim.
+fn exr_header(width: i32, height: i32) -> Vec<u8> {
+    let attribute = |name: &str, kind: &str, data: &[u8]| {
+        let mut bytes = [name.as_bytes(), b"\0", kind.as_bytes(), b"\0"].concat();
+        bytes.extend((data.len() as i32).to_le_bytes());
+        bytes.extend(data);
+        bytes
+    };
+    let window: Vec<u8> = [0, 0, width - 1, height - 1]
+        .iter()
+        .flat_map(|v: &i32| v.to_le_bytes())
+        .collect();
+    let mut channels = b"R\0".to_vec();
+    channels.extend(1i32.to_le_bytes()); // half
+    channels.extend([0, 0, 0, 0]);
+    channels.extend(1i32.to_le_bytes());
+    channels.extend(1i32.to_le_bytes());
+    channels.push(0);
+    let mut bytes = vec![0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0];
+    bytes.extend(attribute("channels", "chlist", &channels));
+    bytes.extend(attribute("compression", "compression", &[0]));
+    bytes.extend(attribute("dataWindow", "box2i", &window));
+    bytes.extend(attribute("displayWindow", "box2i", &window));
+    bytes.extend(attribute("lineOrder", "lineOrder", &[0]));
+    bytes.extend(attribute("pixelAspectRatio", "float", &1f32.to_le_bytes()));
+    bytes.extend(attribute("screenWindowCenter", "v2f", &[0; 8]));
+    bytes.extend(attribute("screenWindowWidth", "float", &1f32.to_le_bytes()));
+    bytes.push(0);
+    bytes
+}
+
+#[test]
+fn broken_and_hostile_exr_files_are_refused_without_allocating_what_they_claim() {
+    let dir = tempfile::tempdir().unwrap();
+    let render = ["render", "--width", "16", "--height", "8", "-o", "a.exr"];
+    assert_exit(&raypack(&render, dir.path()), 0);
+    let files: [(&str, Vec<u8>, &str); 4] = [
+        // 10^10 pixels claimed in 300 bytes: refused from the header.
+        (
+            "huge.exr",
+            exr_header(100_000, 100_000),
+            "the EXR image is 100000x100000",
+        ),
+        (
+            "truncated.exr",
+            exr_header(16, 8),
+            "not a readable EXR image",
+        ),
+        ("text.exr", b"not an image".to_vec(), "not an OpenEXR image"),
+        ("empty.exr", Vec::new(), "not an OpenEXR image"),
+    ];
+    for (name, bytes, message) in files {
+        std::fs::write(dir.path().join(name), bytes).unwrap();
+        let output = raypack(&["diff", name, "a.exr"], dir.path());
+        assert_exit(&output, 1);
+        assert_contains(&stderr(&output), message);
+    }
+}
+
+/// A NaN where the other image has a number fails every limit: it is an infinite difference.
+#[test]
+fn a_nan_in_an_exr_fails_the_limits() {
+    use raypack::film::{self, Framebuffer};
+    let dir = tempfile::tempdir().unwrap();
+    let mut framebuffer = Framebuffer::new(4, 4);
+    let (a, b) = (dir.path().join("a.exr"), dir.path().join("b.exr"));
+    film::write(&framebuffer, &Default::default(), &a).unwrap();
+    framebuffer.pixels_mut()[5].x = f32::NAN;
+    film::write(&framebuffer, &Default::default(), &b).unwrap();
+    let output = raypack(
+        &[
+            "diff",
+            "a.exr",
+            "b.exr",
+            "--max-diff",
+            "1000",
+            "--max-mse",
+            "1000",
+        ],
+        dir.path(),
+    );
+    assert_exit(&output, 1);
+    assert_contains(&stdout(&output), "max absolute difference: inf");
+}

@@ -60,7 +60,11 @@ fn channels(framebuffer: &Framebuffer, aovs: &Aovs) -> Vec<AnyChannel<FlatSample
 /// every OpenEXR reader takes. Measured on a 1080p render (11 channels, Xeon, 2 threads): RLE
 /// writes in 0.04 s (RGB) / 0.17 s (all AOVs), ZIP in 0.15 / 1.07 s and PIZ in 0.34 / 0.88 s,
 /// for files 1.5 times smaller than RLE's; uncompressed is 2.5 times larger.
-pub fn write_exr(framebuffer: &Framebuffer, aovs: &Aovs, out: impl Write + Seek) -> Result<()> {
+pub fn write_exr(
+    framebuffer: &Framebuffer,
+    aovs: &Aovs,
+    out: impl Write + Seek,
+) -> std::result::Result<(), exr::error::Error> {
     let size = (framebuffer.width() as usize, framebuffer.height() as usize);
     let channels = AnyChannels::sort(SmallVec::from_vec(channels(framebuffer, aovs)));
     let encoding = Encoding {
@@ -69,10 +73,15 @@ pub fn write_exr(framebuffer: &Framebuffer, aovs: &Aovs, out: impl Write + Seek)
         line_order: LineOrder::Increasing,
     };
     let layer = Layer::new(size, LayerAttributes::default(), encoding, channels);
-    Image::from_layer(layer)
-        .write()
-        .to_buffered(out)
-        .map_err(|error| Error::Other(error.to_string()))
+    Image::from_layer(layer).write().to_buffered(out)
+}
+
+/// An error of the EXR codec on the file `path`, as the library's error.
+pub(super) fn codec_error(path: &Path, error: exr::error::Error) -> Error {
+    match error {
+        exr::error::Error::Io(source) => Error::io(path, source),
+        other => Error::Other(format!("{}: {other}", path.display())),
+    }
 }
 
 /// The channels of an EXR image, each row-major from the top-left pixel.
@@ -185,12 +194,14 @@ impl FloatDiff {
     }
 }
 
-/// The difference of two samples: 0 where they are equal, NaN with NaN included.
+/// The difference of two samples: 0 where they are equal, NaN with NaN included; infinite
+/// where only one is NaN, so that no limit lets a NaN pass.
 fn sample_difference(a: f64, b: f64) -> f64 {
-    if a == b || (a.is_nan() && b.is_nan()) {
-        0.0
-    } else {
-        (a - b).abs()
+    match (a.is_nan(), b.is_nan()) {
+        (true, true) => 0.0,
+        (true, false) | (false, true) => f64::INFINITY,
+        _ if a == b => 0.0,
+        _ => (a - b).abs(),
     }
 }
 
@@ -244,6 +255,7 @@ pub fn diff_channels(
 
 /// Reads the first layer of an EXR file, every channel, at full resolution.
 pub fn read_exr(path: &Path) -> Result<ExrImage> {
+    check_size(path)?;
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     read_exr_from(std::io::BufReader::new(file)).map_err(|message| {
         Error::Other(format!(
@@ -251,6 +263,37 @@ pub fn read_exr(path: &Path) -> Result<ExrImage> {
             path.display()
         ))
     })
+}
+
+/// The most bytes of samples an EXR image may decode to: every channel of raypack's largest
+/// render with all its AOVs (11 channels of 4 bytes at 2^28 pixels), and no more.
+const MAX_DECODED_BYTES: u64 = 11 * 4 * crate::scene::MAX_PIXELS;
+
+/// Refuses, from its header alone, an image larger than raypack renders, before the decoder
+/// allocates what the header claims.
+fn check_size(path: &Path) -> Result<()> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::BufReader::new(file), false)
+        .map_err(|error| {
+            Error::Other(format!(
+                "{}: not a readable EXR image: {error}",
+                path.display()
+            ))
+        })?;
+    for header in &meta.headers {
+        let (width, height) = (header.layer_size.width(), header.layer_size.height());
+        let pixels = width as u64 * height as u64;
+        let channels = header.channels.list.len() as u64;
+        let side = crate::scene::MAX_SIDE as usize;
+        if width > side || height > side || pixels * channels * 4 > MAX_DECODED_BYTES {
+            return Err(Error::Other(format!(
+                "{}: the EXR image is {width}x{height} with {channels} channels; raypack reads \
+                 images of at most {side} pixels a side and {MAX_DECODED_BYTES} bytes of samples",
+                path.display()
+            )));
+        }
+    }
+    Ok(())
 }
 
 fn read_exr_from(input: impl Read + Seek) -> std::result::Result<ExrImage, String> {
@@ -320,6 +363,15 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_nan_against_a_number_is_an_infinite_difference() {
+        assert_eq!(sample_difference(f64::NAN, 1.0), f64::INFINITY);
+        assert_eq!(sample_difference(0.0, f64::NAN), f64::INFINITY);
+        assert_eq!(sample_difference(f64::NAN, f64::NAN), 0.0);
+        assert_eq!(sample_difference(f64::INFINITY, f64::INFINITY), 0.0);
+        assert_eq!(sample_difference(1.0, 3.5), 2.5);
     }
 
     #[test]

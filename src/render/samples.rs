@@ -2,9 +2,9 @@
 //!
 //! The pattern is Kensler's correlated multi-jittered sampling ("Correlated Multi-Jittered
 //! Sampling", Pixar Technical Memo 13-01, 2013): `n` points in an `m x k` grid of cells
-//! (`m = floor(sqrt(n))`, `k = ceil(n / m)`), one point per cell, whose x and y are each also
-//! stratified into `n` slices, so that an edge at any angle, horizontal and vertical ones
-//! included, is met by evenly spread samples. Chosen over plain stratified jitter because it
+//! (`m = floor(sqrt(n))`, `k = ceil(n / m)`), at most one point per cell, whose y is also
+//! stratified into `n` slices, and x too where the grid is full (`m k = n`), so that an edge at
+//! any angle, horizontal and vertical ones included, is met by evenly spread samples. Chosen over plain stratified jitter because it
 //! works for every `n` from 1 to 4096, not only squares, and over a low-discrepancy sequence
 //! because each pixel's pattern is its own, drawn from a hash of the pixel and the frame: no
 //! structure repeats from pixel to pixel to alias against regular scenes. A pixel's samples are
@@ -46,7 +46,8 @@ impl SamplePattern {
         let n = samples.clamp(1, crate::scene::MAX_SAMPLES);
         let (m, frame_seed) = (n.isqrt(), hash(frame));
         let k = n.div_ceil(m);
-        let tables = (TABLE_SAMPLES / n).clamp(1, 256).next_power_of_two();
+        // A power of two, rounded down, so that a pixel picks a table with a mask.
+        let tables = 1 << (TABLE_SAMPLES / n).clamp(1, 256).ilog2();
         let table = |axis: u32, length: u32, cell: fn(u32, u32) -> u32| -> Vec<f32> {
             (0..tables)
                 .flat_map(|t| {
