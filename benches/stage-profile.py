@@ -41,7 +41,7 @@ STAGES = [
     ("reflection set-up", r"/trace::reflected_ray$"),
     ("combine", r"/trace::combine$"),
     ("trace control", r"/trace::trace_ray$"),
-    ("primary rays, rows", r"(/ray::primary|/camera::direction|/trace::trace_row)$"),
+    ("primary rays, rows", r"(/trace::primary|/camera::direction|/trace::trace_primaries|/samples::directions|/ray::extend_from)$"),
 ]
 
 
