@@ -3,9 +3,9 @@
 //! The driver builds the frame's acceleration structure (or the plain loop's single leaf),
 //! then hands rows to rayon's pool. For each pixel it makes the primary rays through its
 //! samples (correlated multi-jittered), has the backend trace them, and averages their colours
-//! into the f32 framebuffer; the backends only trace the rays they are given. Every pixel depends only on
-//! the scene and the frame number, so the image is the same whatever the thread count, the
-//! backend and the tree.
+//! into the f32 framebuffer; the backends only trace the rays they are given. Every pixel
+//! depends only on the scene and the frame number, so the image is the same whatever the
+//! thread count, the backend and the tree.
 
 use std::time::{Duration, Instant};
 

@@ -4,12 +4,13 @@
 //! Sampling", Pixar Technical Memo 13-01, 2013): `n` points in an `m x k` grid of cells
 //! (`m = floor(sqrt(n))`, `k = ceil(n / m)`), at most one point per cell, whose y is also
 //! stratified into `n` slices, and x too where the grid is full (`m k = n`), so that an edge at
-//! any angle, horizontal and vertical ones included, is met by evenly spread samples. Chosen over plain stratified jitter because it
-//! works for every `n` from 1 to 4096, not only squares, and over a low-discrepancy sequence
-//! because each pixel's pattern is its own, drawn from a hash of the pixel and the frame: no
-//! structure repeats from pixel to pixel to alias against regular scenes. A pixel's samples are
-//! a pure function of the pixel and the frame, a counter-based hash with no random stream, so
-//! they are the same whatever thread, shard or backend computes them.
+//! any angle, horizontal and vertical ones included, is met by evenly spread samples. Chosen
+//! over plain stratified jitter because it works for every `n` from 1 to 4096, not only
+//! squares, and over a low-discrepancy sequence because each pixel's pattern is its own, drawn
+//! from a hash of the pixel and the frame: no structure repeats from pixel to pixel to alias
+//! against regular scenes. A pixel's samples are a pure function of the pixel and the frame, a
+//! counter-based hash with no random stream, so they are the same whatever thread, shard or
+//! backend computes them.
 
 use std::ops::Range;
 
