@@ -25,8 +25,8 @@ import subprocess
 import sys
 from collections import Counter
 
-# (stage, pattern on an inlined frame, `folder/file::function` with the packet suffix `8`
-# dropped: `packet/shade::pow8` is `packet/shade::pow`). The innermost frame of the chain that
+# (stage, pattern on an inlined frame, `folder/file::function` with the packet suffix `_n`
+# dropped: `packet/shade::pow_n` is `packet/shade::pow`). The innermost frame of the chain that
 # matches a pattern gives the address its stage (the sphere test inside `occluded` is a shadow
 # test); "trace control" is what is left of TraceRay (masks, the bounce loop, selects).
 STAGES = [
@@ -117,7 +117,7 @@ def inline_chains(binary, addresses):
         else:
             name = re.sub(r"<.*>$", "", function).split("::")[-1]
             where = "/".join(line.split(":")[0].removesuffix(".rs").split("/")[-2:])
-            current.append(re.sub(r"8$", "", f"{where}::{name}"))
+            current.append(re.sub(r"_n$", "", f"{where}::{name}"))
             function = None
     return chains
 

@@ -11,7 +11,7 @@ use criterion::{
     criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, Throughput,
 };
 use raypack::bench::replay::{packet_hits, packets, record, scalar_hits};
-use raypack::packet::Geometry8;
+use raypack::packet::GeometryN;
 use raypack::render::{self, render, with_threads, Accel, Backend, RenderOptions, Rendered};
 use raypack::scalar::{Geometry, RayKind};
 use raypack::scene::random::random_scene;
@@ -80,7 +80,7 @@ fn rays(c: &mut Criterion) {
             let (bvh, _) = render::build(&scene, accel);
             let recording = record(&scene, &bvh);
             let geometry = Geometry::new(&scene.spheres, &bvh);
-            let geometry8 = Geometry8::new(&scene, &bvh);
+            let geometry_n = GeometryN::new(&scene, &bvh);
             for kind in RayKind::ALL {
                 let rays = recording.rays(kind);
                 if rays.is_empty() {
@@ -93,7 +93,7 @@ fn rays(c: &mut Criterion) {
                     b.iter(|| scalar_hits(kind, rays, &geometry))
                 });
                 group.bench_function(BenchmarkId::new("packet", &label), |b| {
-                    b.iter(|| packet_hits(kind, &packed, &geometry8))
+                    b.iter(|| packet_hits(kind, &packed, &geometry_n))
                 });
             }
         }

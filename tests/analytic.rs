@@ -11,9 +11,9 @@
 use glam::{Mat3, Vec3};
 use raypack::accel::{BuildOptions, Bvh};
 use raypack::film::Framebuffer;
-use raypack::packet::lanes::Mask8;
-use raypack::packet::trace::Scratch8;
-use raypack::packet::{trace_ray8, Frame8, Ray8};
+use raypack::packet::lanes::{MaskN, LANES};
+use raypack::packet::trace::ScratchN;
+use raypack::packet::{trace_ray_n, FrameN, RayN};
 use raypack::render::{render, Accel, Backend, RayCounts, RenderOptions, RenderStats};
 use raypack::scalar::intersect::{direction_scale, intersect_ray_sphere};
 use raypack::scalar::{trace_ray, Frame, Hit, Ray};
@@ -186,7 +186,7 @@ fn assert_axis_color(what: &str, scene: &Scene, want: [f32; 3]) {
 }
 
 /// One ray traced by `tracer` with up to `depth` bounces: its colour and the secondary rays
-/// it spawned. The packet backend gets the ray in lane 0 and seven inactive lanes, which must
+/// it spawned. The packet backend gets the ray in lane 0 and inactive lanes after it, which must
 /// neither change the colour nor be counted.
 fn trace_one(tracer: Tracer, scene: &Scene, ray: Ray, depth: u32) -> (Vec3, RayCounts) {
     let mut counts = RayCounts::default();
@@ -194,13 +194,13 @@ fn trace_one(tracer: Tracer, scene: &Scene, ray: Ray, depth: u32) -> (Vec3, RayC
     let color = match tracer.backend {
         Backend::Scalar => trace_ray(&Frame::new(scene, &bvh), &ray, depth, &mut counts),
         Backend::Packet => {
-            let packet = Ray8 {
-                active: Mask8::first_lanes(1),
-                ..Ray8::from([ray; 8])
+            let packet = RayN {
+                active: MaskN::first_lanes(1),
+                ..RayN::from([ray; LANES])
             };
-            let mut scratch = Scratch8::new(depth, scene.lights.len());
-            let frame = Frame8::new(scene, &bvh);
-            trace_ray8(&frame, packet, depth, &mut scratch, &mut counts).to_array()[0]
+            let mut scratch = ScratchN::new(depth, scene.lights.len());
+            let frame = FrameN::new(scene, &bvh);
+            trace_ray_n(&frame, packet, depth, &mut scratch, &mut counts).to_array()[0]
         }
     };
     (color, counts)
@@ -211,7 +211,7 @@ fn spheres_only(spheres: &[Sphere]) -> Scene {
     scene(1, 1, spheres.to_vec(), Vec::new())
 }
 
-/// The closest hit of `ray` from each tracer. The packet backend traces the ray in all 8
+/// The closest hit of `ray` from each tracer. The packet backend traces the ray in all its
 /// lanes, which must agree with each other.
 fn closest_hits(ray: Ray, spheres: &[Sphere]) -> Vec<(Tracer, Option<Hit>)> {
     let scene = spheres_only(spheres);
@@ -222,10 +222,10 @@ fn closest_hits(ray: Ray, spheres: &[Sphere]) -> Vec<(Tracer, Option<Hit>)> {
             let hit = match tracer.backend {
                 Backend::Scalar => Frame::new(&scene, &bvh).geometry.closest_hit(&ray),
                 Backend::Packet => {
-                    let hits = Frame8::new(&scene, &bvh)
+                    let hits = FrameN::new(&scene, &bvh)
                         .geometry
-                        .closest_hit8(&Ray8::from([ray; 8]));
-                    let lanes: Vec<Option<Hit>> = (0..8).map(|lane| hits.lane(lane)).collect();
+                        .closest_hit_n(&RayN::from([ray; LANES]));
+                    let lanes: Vec<Option<Hit>> = (0..LANES).map(|lane| hits.lane(lane)).collect();
                     assert!(
                         lanes.iter().all(|hit| *hit == lanes[0]),
                         "identical lanes disagree: {lanes:?}"
@@ -238,7 +238,7 @@ fn closest_hits(ray: Ray, spheres: &[Sphere]) -> Vec<(Tracer, Option<Hit>)> {
         .collect()
 }
 
-/// Whether each tracer finds `ray` blocked (all 8 packet lanes must agree).
+/// Whether each tracer finds `ray` blocked (all the packet's lanes must agree).
 fn occlusions(ray: Ray, spheres: &[Sphere]) -> Vec<(Tracer, bool)> {
     let scene = spheres_only(spheres);
     Tracer::ALL
@@ -248,15 +248,16 @@ fn occlusions(ray: Ray, spheres: &[Sphere]) -> Vec<(Tracer, bool)> {
             let blocked = match tracer.backend {
                 Backend::Scalar => Frame::new(&scene, &bvh).geometry.occluded(&ray),
                 Backend::Packet => {
-                    let blocked = Frame8::new(&scene, &bvh)
+                    let blocked = FrameN::new(&scene, &bvh)
                         .geometry
-                        .occluded8(&Ray8::from([ray; 8]), &mut 0)
+                        .occluded_n(&RayN::from([ray; LANES]), &mut 0)
                         .count();
+                    let lanes = LANES as u64;
                     assert!(
-                        blocked == 0 || blocked == 8,
-                        "identical lanes disagree: {blocked} of 8 blocked"
+                        blocked == 0 || blocked == lanes,
+                        "identical lanes disagree: {blocked} of {lanes} blocked"
                     );
-                    blocked == 8
+                    blocked == lanes
                 }
             };
             (tracer, blocked)

@@ -4,6 +4,7 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+use raypack::packet::lanes::LANES;
 use serde_json::Value;
 
 /// The tiny benchmark every test starts from: 128 pixels, one timed run, no warm-up.
@@ -166,7 +167,10 @@ fn a_tiny_benchmark_writes_every_field() {
         assert!(rays > 0.0 && number(kind, "hits") <= rays);
         assert_eq!(field(kind, "hits_agree"), true);
         let lanes = number(kind, "lanes_per_packet");
-        assert!((1.0..=8.0).contains(&lanes), "lanes per packet {lanes}");
+        assert!(
+            (1.0..=LANES as f64).contains(&lanes),
+            "lanes per packet {lanes}"
+        );
         check_summary(field(kind, "scalar"), rays);
         check_summary(field(kind, "packet"), rays);
         assert!(number(kind, "speedup") > 0.0);

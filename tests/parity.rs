@@ -5,9 +5,9 @@
 //! of `t`, colours by the bits of every channel, ray counts exactly. Inputs come from a seeded
 //! generator, and every failure names the seed that reproduces it.
 //!
-//! * Lane level: `closest_hit8` / `occluded8` against `closest_hit` / `occluded` for random and
+//! * Lane level: `closest_hit_n` / `occluded_n` against `closest_hit` / `occluded` for random and
 //!   hand-made rays, with partly masked packets, each through the plain loop and through a
-//!   BVH, against the scalar plain loop; `pow8` against `pow`.
+//!   BVH, against the scalar plain loop; `pow_n` against `pow`.
 //! * Image level: random scenes (some with several samples per pixel), edge-case scenes, the
 //!   book's scenes, and 1 vs 2 threads, with both backends and both acceleration choices
 //!   against the scalar plain loop.
@@ -17,9 +17,9 @@ use std::f32::consts::{FRAC_1_SQRT_2, PI};
 use glam::{EulerRot, Mat3, Vec3};
 use raypack::accel::{BuildOptions, Bvh};
 use raypack::film::Framebuffer;
-use raypack::packet::lanes::{F32x8, Mask8, LANES};
-use raypack::packet::shade::pow8;
-use raypack::packet::{Geometry8, Ray8};
+use raypack::packet::lanes::{F32xN, MaskN, LANES};
+use raypack::packet::shade::pow_n;
+use raypack::packet::{GeometryN, RayN};
 use raypack::render::{
     render, with_threads, Accel, Backend, RayCounts, RenderOptions, RenderStats,
 };
@@ -268,9 +268,9 @@ fn random_scene(seed: u64) -> Scene {
 // Lane level: intersections
 
 /// A mask with lane `i` set where bit `i` of `bits` is.
-fn mask(bits: u8) -> Mask8 {
-    let lanes: [f32; LANES] = std::array::from_fn(|i| f32::from((bits >> i) & 1));
-    F32x8::new(lanes).simd_gt(F32x8::ZERO).into()
+fn mask(bits: u32) -> MaskN {
+    let lanes: [f32; LANES] = std::array::from_fn(|i| f32::from((bits >> i) & 1 == 1));
+    F32xN::new(lanes).simd_gt(F32xN::ZERO).into()
 }
 
 /// The trees every lane check runs through: the plain loop, and a BVH with leaves of one
@@ -311,7 +311,7 @@ fn check_packet(
     scene: &Scene,
     trees: &[(&'static str, Bvh)],
     rays: [Ray; LANES],
-    active: u8,
+    active: u32,
     from_camera: bool,
     tally: &mut Tally,
 ) {
@@ -320,7 +320,7 @@ fn check_packet(
     for (tree, bvh) in trees {
         let label = format!("{label}, {tree}");
         let scalar = Geometry::new(&scene.spheres, bvh);
-        let packet = Geometry8::new(scene, bvh);
+        let packet = GeometryN::new(scene, bvh);
         check_lanes(&label, &oracle, &scalar, &packet, rays, active, from_camera);
     }
     for (lane, ray) in rays.iter().enumerate() {
@@ -338,26 +338,26 @@ fn check_lanes(
     label: &str,
     oracle: &Geometry,
     scalar: &Geometry,
-    geometry8: &Geometry8,
+    geometry_n: &GeometryN,
     rays: [Ray; LANES],
-    active: u8,
+    active: u32,
     from_camera: bool,
 ) {
-    let packet = Ray8 {
+    let packet = RayN {
         active: mask(active),
         from_camera,
-        ..Ray8::from(rays)
+        ..RayN::from(rays)
     };
-    let hits = geometry8.closest_hit8(&packet);
+    let hits = geometry_n.closest_hit_n(&packet);
     // Any sphere may be tried first (the shadow test's blocker hint): the answer must not
     // depend on it. The label's length varies the choice from packet to packet.
-    let mut first = label.len() % geometry8.spheres.constants.len().max(1);
-    let blocked = geometry8.occluded8(&packet, &mut first).bits();
+    let mut first = label.len() % geometry_n.spheres.constants.len().max(1);
+    let blocked = geometry_n.occluded_n(&packet, &mut first).bits();
     for (lane, &ray) in rays.iter().enumerate() {
         assert_eq!(
             ray_bits(&packet.lane(lane)),
             ray_bits(&ray),
-            "{label}, lane {lane}: Ray8 round trip"
+            "{label}, lane {lane}: RayN round trip"
         );
         let got_hit = hits.lane(lane);
         let got_blocked = (blocked >> lane) & 1 == 1;
@@ -481,14 +481,17 @@ fn random_ray(rng: &mut Rng, spheres: &[Sphere]) -> Ray {
 
 /// Active-lane masks: full packets, ragged ends (as at an image's right edge), random
 /// subsets, single lanes and the empty packet.
-fn random_mask(rng: &mut Rng) -> u8 {
+fn random_mask(rng: &mut Rng) -> u32 {
     match rng.below(5) {
-        0 | 1 => 0xff,
-        2 => (1u16 << (1 + rng.below(7))) as u8 - 1,
-        3 => rng.next_u64() as u8,
-        _ => rng.pick(&[0x00, 0x01, 0x80, 0x10]),
+        0 | 1 => ALL_LANES,
+        2 => (1 << (1 + rng.below(LANES - 1))) - 1,
+        3 => rng.next_u64() as u32 & ALL_LANES,
+        _ => rng.pick(&[0x00, 0x01, 1 << (LANES - 1), 0x10]),
     }
 }
+
+/// The mask of every lane of a packet.
+const ALL_LANES: u32 = ((1u64 << LANES) - 1) as u32;
 
 #[test]
 fn random_rays_hit_and_are_blocked_exactly_as_in_the_scalar_code() {
@@ -567,7 +570,7 @@ fn hand_made_rays_agree_in_every_lane_under_every_mask() {
         t_max: f32::INFINITY,
         origin_sphere,
     };
-    let rays = [
+    let eight = [
         // Tangent to sphere 0: discriminant exactly 0.
         ray([1.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.0, None),
         // A hair outside the tangent: a miss.
@@ -584,14 +587,19 @@ fn hand_made_rays_agree_in_every_lane_under_every_mask() {
         // Nothing in that direction.
         ray([0.0, 10.0, 0.0], [0.0, 1.0, 0.0], 0.0, None),
     ];
+    // A packet of 16 lanes holds the eight rays twice, its high half under other masks.
+    let rays: [Ray; LANES] = std::array::from_fn(|lane| eight[lane % 8]);
     let mut tally = Tally::default();
-    for active in 0..=u8::MAX {
-        let label = format!("hand-made packet, mask {active:#010b}");
+    for low in 0..=u8::MAX {
+        let active = (0..LANES / 8).fold(0u32, |mask, half| {
+            mask | u32::from(low ^ (0x5a * half as u8)) << (8 * half)
+        });
+        let label = format!("hand-made packet, mask {active:#b}");
         check_packet(&label, &scene, &trees, rays, active, false, &mut tally);
     }
     assert_eq!(
         tally.lanes,
-        8 * 128,
+        LANES as u64 * 128,
         "every lane is active in half of the masks"
     );
 }
@@ -648,7 +656,7 @@ fn pow8_equals_pow_bit_for_bit() {
     let bases = pow_bases(&mut rng);
     let exponents = [0.0, 0.5, 1.0, 10.0, 500.0, 1000.0];
     let check = |x: [f32; LANES], n: [f32; LANES]| {
-        let got = pow8(F32x8::new(x), F32x8::new(n)).to_array();
+        let got = pow_n(F32xN::new(x), F32xN::new(n)).to_array();
         for lane in 0..LANES {
             let want = pow(x[lane], n[lane]);
             assert_eq!(

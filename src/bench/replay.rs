@@ -19,8 +19,8 @@ use serde::Serialize;
 use super::progress::Progress;
 use super::{Config, Rays, Summary};
 use crate::accel::Bvh;
-use crate::packet::lanes::{Mask8, LANES};
-use crate::packet::{Geometry8, Observer8, PacketBackend, Ray8};
+use crate::packet::lanes::{MaskN, LANES};
+use crate::packet::{GeometryN, ObserverN, PacketBackend, RayN};
 use crate::render::{Accel, PrimaryRays};
 use crate::scalar::{Directions, Geometry, Ray, RayKind};
 use crate::scene::Scene;
@@ -61,10 +61,10 @@ impl Recording {
     }
 }
 
-impl Observer8 for Recording {
+impl ObserverN for Recording {
     /// Keeps the active lanes of every packet the packet backend traces, so the recording is
     /// the renderer's own rays, bit for bit, in the order it meets them.
-    fn traced8(&mut self, kind: RayKind, ray: &Ray8) {
+    fn traced_n(&mut self, kind: RayKind, ray: &RayN) {
         self.packet_counts[kind as usize] += 1;
         let rays = match kind {
             RayKind::Primary => &mut self.primary,
@@ -98,18 +98,18 @@ pub fn record(scene: &Scene, bvh: &Bvh) -> Recording {
 }
 
 /// Consecutive rays in packets of 8, the last one masked to the rays it holds.
-pub fn packets(kind: RayKind, rays: &[Ray]) -> Vec<Ray8> {
+pub fn packets(kind: RayKind, rays: &[Ray]) -> Vec<RayN> {
     rays.chunks(LANES)
         .map(|chunk| {
             // Idle lanes repeat the first ray, so they compute harmless numbers.
             let mut lanes = [chunk[0]; LANES];
             lanes[..chunk.len()].copy_from_slice(chunk);
-            Ray8 {
-                active: Mask8::first_lanes(chunk.len()),
+            RayN {
+                active: MaskN::first_lanes(chunk.len()),
                 // Primary rays share the camera's origin; the packet backend uses its per-frame
                 // sphere offsets for them, and so must the replay.
                 from_camera: kind == RayKind::Primary,
-                ..Ray8::from(lanes)
+                ..RayN::from(lanes)
             }
         })
         .collect()
@@ -131,17 +131,19 @@ pub fn scalar_hits(kind: RayKind, rays: &[Ray], geometry: &Geometry) -> u64 {
 }
 
 /// The same count through the packet geometry, over [`packets`] of the rays.
-pub fn packet_hits(kind: RayKind, packets: &[Ray8], geometry: &Geometry8) -> u64 {
+pub fn packet_hits(kind: RayKind, packets: &[RayN], geometry: &GeometryN) -> u64 {
     // The recording interleaves the lights' shadow rays, so one blocker hint serves them all.
     let mut last_blocker = 0;
     let hits = match kind {
         RayKind::Shadow => packets
             .iter()
-            .map(|ray| (geometry.occluded8(black_box(ray), &mut last_blocker) & ray.active).count())
+            .map(|ray| {
+                (geometry.occluded_n(black_box(ray), &mut last_blocker) & ray.active).count()
+            })
             .sum(),
         RayKind::Primary | RayKind::Reflection => packets
             .iter()
-            .map(|ray| (geometry.closest_hit8(black_box(ray)).mask() & ray.active).count())
+            .map(|ray| (geometry.closest_hit_n(black_box(ray)).mask() & ray.active).count())
             .sum(),
     };
     black_box(hits)
@@ -195,7 +197,7 @@ pub fn replay(
 ) -> Replay {
     let (warmup, runs) = (config.warmup, config.runs);
     let geometry = Geometry::new(&scene.spheres, bvh);
-    let geometry8 = Geometry8::new(scene, bvh);
+    let geometry_n = GeometryN::new(scene, bvh);
     let mut kinds = Vec::new();
     'kinds: for kind in RayKind::ALL {
         let rays = recording.rays(kind);
@@ -214,7 +216,7 @@ pub fn replay(
                 let (elapsed, found) = if side == 0 {
                     time(|| scalar_hits(kind, rays, &geometry))
                 } else {
-                    time(|| packet_hits(kind, &packed, &geometry8))
+                    time(|| packet_hits(kind, &packed, &geometry_n))
                 };
                 *pass_hits = found;
                 let backend = ["scalar", "packet"][side];
@@ -287,15 +289,15 @@ mod tests {
         for accel in [Accel::None, Accel::Bvh] {
             let (bvh, _) = render::build(&scene, accel);
             let recording = record(&scene, &bvh);
-            let (geometry, geometry8) = (
+            let (geometry, geometry_n) = (
                 Geometry::new(&scene.spheres, &bvh),
-                Geometry8::new(&scene, &bvh),
+                GeometryN::new(&scene, &bvh),
             );
             for kind in RayKind::ALL {
                 let rays = recording.rays(kind);
                 assert!(!rays.is_empty(), "{kind:?}");
                 let scalar = scalar_hits(kind, rays, &geometry);
-                let packet = packet_hits(kind, &packets(kind, rays), &geometry8);
+                let packet = packet_hits(kind, &packets(kind, rays), &geometry_n);
                 assert_eq!(scalar, packet, "{kind:?} {accel:?}");
             }
         }
@@ -303,19 +305,31 @@ mod tests {
 
     #[test]
     fn lane_occupancy_counts_the_packets_a_render_traces() {
-        // 37 pixels a row are 5 packets (4 full, one of 5 lanes): 37 / 5 = 7.4 lanes each.
+        // 37 pixels a row are 5 packets of 8 lanes (4 full, one of 5 lanes): 37 / 5 = 7.4 lanes
+        // each; or 3 packets of 16 lanes (2 full, one of 5): 37 / 3 lanes each.
+        let (packets_per_row, lanes_per_packet) = match LANES {
+            8 => (5, 7.4),
+            16 => (3, 37.0 / 3.0),
+            _ => unreachable!("packets have 8 or 16 lanes"),
+        };
         let scene = random_scene(2, 12, 37, 11, 3);
         let recording = record(&scene, &Bvh::linear(&scene.spheres));
-        assert_eq!(recording.packet_counts[RayKind::Primary as usize], 5 * 11);
-        assert_eq!(recording.lanes_per_packet(RayKind::Primary), 7.4);
+        assert_eq!(
+            recording.packet_counts[RayKind::Primary as usize],
+            packets_per_row * 11
+        );
+        assert_eq!(
+            recording.lanes_per_packet(RayKind::Primary),
+            lanes_per_packet
+        );
         for kind in [RayKind::Shadow, RayKind::Reflection] {
             let lanes = recording.lanes_per_packet(kind);
-            assert!((1.0..=8.0).contains(&lanes), "{kind:?}: {lanes}");
+            assert!((1.0..=LANES as f64).contains(&lanes), "{kind:?}: {lanes}");
         }
-        // A packet holds at most 8 rays of a kind, and a kind with rays has a packet.
+        // A packet holds at most `LANES` rays of a kind, and a kind with rays has a packet.
         for kind in RayKind::ALL {
             let packets = recording.packet_counts[kind as usize] as usize;
-            assert!(recording.rays(kind).len() <= 8 * packets, "{kind:?}");
+            assert!(recording.rays(kind).len() <= LANES * packets, "{kind:?}");
             assert_eq!(recording.rays(kind).is_empty(), packets == 0, "{kind:?}");
         }
     }
@@ -325,8 +339,14 @@ mod tests {
         let scene = random_scene(1, 4, 11, 1, 0);
         let rays = record(&scene, &Bvh::linear(&scene.spheres)).primary;
         let packed = packets(RayKind::Primary, &rays);
-        assert_eq!(packed.len(), 2);
-        assert_eq!(packed[1].active.count(), 3);
-        assert_eq!(packed[1].lane(2), rays[10]);
+        // 11 rays: 8 + 3 in packets of 8 lanes, one packet of 11 in packets of 16.
+        let (count, last) = match LANES {
+            8 => (2, 3),
+            16 => (1, 11),
+            _ => unreachable!("packets have 8 or 16 lanes"),
+        };
+        assert_eq!(packed.len(), count);
+        assert_eq!(packed[count - 1].active.count(), last);
+        assert_eq!(packed[count - 1].lane(2), rays[LANES * (count - 1) + 2]);
     }
 }

@@ -1,5 +1,5 @@
-//! The spheres and the tree over them, 8 rays at a time: ClosestIntersection and the shadow
-//! test of [`crate::scalar::geometry`] for packets, with the same answers lane by lane.
+//! The spheres and the tree over them, a packet of rays at a time: ClosestIntersection and the
+//! shadow test of [`crate::scalar::geometry`] for packets, with the same answers lane by lane.
 //!
 //! A packet walks the tree together: it descends into a box when any of its searching lanes
 //! enters it before that lane's own limit, nearer child first by a vote of its lanes, and tests
@@ -12,26 +12,26 @@ use std::ops::{ControlFlow, Range};
 
 use arrayvec::ArrayVec;
 
-use super::intersect::{direction_scale8, intersect_ray_sphere8};
-use super::lanes::{id_below, F32x8, Mask8, U32x8, Vec3x8};
-use super::ray::{Hit8, Ray8, NO_SPHERE};
-use super::soa::Spheres8;
+use super::intersect::{direction_scale_n, intersect_ray_sphere_n};
+use super::lanes::{id_below, F32xN, MaskN, U32xN, Vec3xN};
+use super::ray::{HitN, RayN, NO_SPHERE};
+use super::soa::SpheresN;
 use crate::accel::{Bvh, Node, MAX_DEPTH};
 use crate::scalar::geometry::ROBUST_EXIT;
 use crate::scene::Scene;
 
 /// The spheres of a scene, in the packet layout, and a tree over them.
 #[derive(Debug, Clone)]
-pub struct Geometry8<'a> {
-    pub spheres: Spheres8,
+pub struct GeometryN<'a> {
+    pub spheres: SpheresN,
     bvh: &'a Bvh,
 }
 
-impl<'a> Geometry8<'a> {
+impl<'a> GeometryN<'a> {
     /// `bvh` must be a tree over `scene`'s spheres ([`Bvh::linear`] for the plain loop).
-    pub fn new(scene: &Scene, bvh: &'a Bvh) -> Geometry8<'a> {
-        Geometry8 {
-            spheres: Spheres8::new(scene, &bvh.order),
+    pub fn new(scene: &Scene, bvh: &'a Bvh) -> GeometryN<'a> {
+        GeometryN {
+            spheres: SpheresN::new(scene, &bvh.order),
             bvh,
         }
     }
@@ -39,44 +39,44 @@ impl<'a> Geometry8<'a> {
     /// ClosestIntersection for each active lane: the nearest sphere within `(t_min, t_max)`,
     /// the lower index of equally near ones.
     #[inline(always)]
-    pub fn closest_hit8(&self, ray: &Ray8) -> Hit8 {
+    pub fn closest_hit_n(&self, ray: &RayN) -> HitN {
         // A tree of one leaf holds its spheres in scene order (a build permutes them only to
         // split), and in index order a strictly closer root is the whole rule. The two cases
         // are separate loops, so the sphere loop does not ask which one it is in at every root.
         if self.bvh.nodes.len() == 1 {
-            self.closest_hit_in8::<true>(ray)
+            self.closest_hit_in_n::<true>(ray)
         } else {
-            self.closest_hit_in8::<false>(ray)
+            self.closest_hit_in_n::<false>(ray)
         }
     }
 
-    /// [`Geometry8::closest_hit8`] in a tree of one leaf (`ONE_LEAF`) or of several.
+    /// [`GeometryN::closest_hit_n`] in a tree of one leaf (`ONE_LEAF`) or of several.
     #[inline(always)]
-    fn closest_hit_in8<const ONE_LEAF: bool>(&self, ray: &Ray8) -> Hit8 {
-        let scale = direction_scale8(ray.direction);
-        let mut closest_sphere = U32x8::splat(NO_SPHERE);
+    fn closest_hit_in_n<const ONE_LEAF: bool>(&self, ray: &RayN) -> HitN {
+        let scale = direction_scale_n(ray.direction);
+        let mut closest_sphere = U32xN::splat(NO_SPHERE);
         let mut closest_t = ray.t_max;
-        self.traverse8(ray, ray.active, |leaf, lanes| {
+        self.traverse_n(ray, ray.active, |leaf, lanes| {
             for sphere in &self.spheres.constants[leaf] {
-                let Some((hit, t1, t2)) = intersect_ray_sphere8(ray, scale, sphere, lanes) else {
+                let Some((hit, t1, t2)) = intersect_ray_sphere_n(ray, scale, sphere, lanes) else {
                     continue;
                 };
-                let id = U32x8::splat(sphere.id);
+                let id = U32xN::splat(sphere.id);
                 for t in [t1, t2] {
                     // (t, id) < (closest_t, closest_sphere); nothing ties with "no hit yet" at
                     // t_max, since no id is below NO_SPHERE (see `id_below`).
-                    let mut closer = Mask8::from(t.simd_lt(closest_t));
+                    let mut closer = MaskN::from(t.simd_lt(closest_t));
                     if !ONE_LEAF {
-                        closer |= Mask8::from(t.simd_eq(closest_t)) & id_below(id, closest_sphere);
+                        closer |= MaskN::from(t.simd_eq(closest_t)) & id_below(id, closest_sphere);
                     }
-                    let closer = hit & Mask8::from(ray.t_min.simd_lt(t)) & closer;
+                    let closer = hit & MaskN::from(ray.t_min.simd_lt(t)) & closer;
                     closest_t = closer.select(t, closest_t);
                     closest_sphere = closer.select_u32(id, closest_sphere);
                 }
             }
             ControlFlow::Continue((ray.active, closest_t))
         });
-        Hit8 {
+        HitN {
             sphere: closest_sphere,
             t: closest_t,
         }
@@ -88,20 +88,20 @@ impl<'a> Geometry8<'a> {
     /// tend to share their blocker, so trying it first lets a fully shadowed packet stop after
     /// one test.
     #[inline(always)]
-    pub fn occluded8(&self, ray: &Ray8, first: &mut usize) -> Mask8 {
-        let scale = direction_scale8(ray.direction);
+    pub fn occluded_n(&self, ray: &RayN, first: &mut usize) -> MaskN {
+        let scale = direction_scale_n(ray.direction);
         let constants = &self.spheres.constants;
         let hint = *first;
-        let mut blocked = Mask8::NONE;
-        let mut test = |position: usize, lanes: Mask8, blocked: &mut Mask8| {
+        let mut blocked = MaskN::NONE;
+        let mut test = |position: usize, lanes: MaskN, blocked: &mut MaskN| {
             let Some((hit, t1, t2)) =
-                intersect_ray_sphere8(ray, scale, &constants[position], lanes)
+                intersect_ray_sphere_n(ray, scale, &constants[position], lanes)
             else {
                 return;
             };
-            let mut blocks = Mask8::NONE;
+            let mut blocks = MaskN::NONE;
             for t in [t1, t2] {
-                blocks |= hit & Mask8::from(ray.t_min.simd_lt(t)) & t.simd_lt(ray.t_max).into();
+                blocks |= hit & MaskN::from(ray.t_min.simd_lt(t)) & t.simd_lt(ray.t_max).into();
             }
             if blocks.any() {
                 *blocked |= blocks;
@@ -115,7 +115,7 @@ impl<'a> Geometry8<'a> {
         if !searching.any() {
             return blocked;
         }
-        self.traverse8(ray, searching, |leaf, lanes| {
+        self.traverse_n(ray, searching, |leaf, lanes| {
             for position in leaf {
                 if position != hint {
                     test(position, lanes & !blocked, &mut blocked);
@@ -136,13 +136,13 @@ impl<'a> Geometry8<'a> {
     /// do; `leaf` returns the lanes still searching and their new limits, or `Break` to stop.
     /// The lanes `searching` search at first, up to `t_max`. A tree that is a single leaf is the
     /// plain loop: no box is tested. The closest-hit order rule needs ties compared only across
-    /// leaves, so [`Geometry8::closest_hit8`] skips that compare for a single leaf.
+    /// leaves, so [`GeometryN::closest_hit_n`] skips that compare for a single leaf.
     #[inline(always)]
-    fn traverse8(
+    fn traverse_n(
         &self,
-        ray: &Ray8,
-        searching: Mask8,
-        mut leaf: impl FnMut(Range<usize>, Mask8) -> ControlFlow<(), (Mask8, F32x8)>,
+        ray: &RayN,
+        searching: MaskN,
+        mut leaf: impl FnMut(Range<usize>, MaskN) -> ControlFlow<(), (MaskN, F32xN)>,
     ) {
         let nodes = &self.bvh.nodes;
         let Some(mut node) = nodes.first() else {
@@ -154,7 +154,7 @@ impl<'a> Geometry8<'a> {
         let mut lanes = searching;
         // The farther children still to visit: node, lanes that entered it, their entry (an
         // ArrayVec: no allocation, and nothing to initialise up front).
-        let mut pending = ArrayVec::<(u32, Mask8, F32x8), MAX_DEPTH>::new();
+        let mut pending = ArrayVec::<(u32, MaskN, F32xN), MAX_DEPTH>::new();
         loop {
             if node.is_leaf() {
                 match leaf(node.spheres(), lanes) {
@@ -162,7 +162,7 @@ impl<'a> Geometry8<'a> {
                     ControlFlow::Continue(still) => (searching, limit) = still,
                 }
             } else {
-                let probe = probe.get_or_insert_with(|| BoxProbe8::new(ray));
+                let probe = probe.get_or_insert_with(|| BoxProbeN::new(ray));
                 let left = node.first as usize;
                 let (left_lanes, left_entry) = probe.entry(&nodes[left], searching, limit);
                 let (right_lanes, right_entry) = probe.entry(&nodes[left + 1], searching, limit);
@@ -206,20 +206,20 @@ impl<'a> Geometry8<'a> {
 
 /// What every box test of one packet shares (the scalar `BoxProbe`, lane by lane).
 #[derive(Debug, Clone, Copy)]
-struct BoxProbe8 {
-    origin: Vec3x8,
-    inverse_direction: Vec3x8,
-    t_min: F32x8,
+struct BoxProbeN {
+    origin: Vec3xN,
+    inverse_direction: Vec3xN,
+    t_min: F32xN,
 }
 
-impl BoxProbe8 {
+impl BoxProbeN {
     #[inline(always)]
-    fn new(ray: &Ray8) -> BoxProbe8 {
-        let one = F32x8::ONE;
+    fn new(ray: &RayN) -> BoxProbeN {
+        let one = F32xN::ONE;
         let d = ray.direction;
-        BoxProbe8 {
+        BoxProbeN {
             origin: ray.origin,
-            inverse_direction: Vec3x8 {
+            inverse_direction: Vec3xN {
                 x: one / d.x,
                 y: one / d.y,
                 z: one / d.z,
@@ -233,10 +233,10 @@ impl BoxProbe8 {
     /// distances are NaN may go either way, as in the scalar test. `fast_min`/`fast_max` are
     /// `minps`/`maxps` here; their NaN rule is one of those either ways.
     #[inline(always)]
-    fn entry(&self, node: &Node, lanes: Mask8, limit: F32x8) -> (Mask8, F32x8) {
-        let slab = |low: f32, high: f32, origin: F32x8, inverse: F32x8| {
-            let to_low = (F32x8::splat(low) - origin) * inverse;
-            let to_high = (F32x8::splat(high) - origin) * inverse;
+    fn entry(&self, node: &Node, lanes: MaskN, limit: F32xN) -> (MaskN, F32xN) {
+        let slab = |low: f32, high: f32, origin: F32xN, inverse: F32xN| {
+            let to_low = (F32xN::splat(low) - origin) * inverse;
+            let to_high = (F32xN::splat(high) - origin) * inverse;
             (to_low.fast_min(to_high), to_low.fast_max(to_high))
         };
         let (o, inv) = (self.origin, self.inverse_direction);
@@ -246,7 +246,7 @@ impl BoxProbe8 {
         let near = near_x
             .fast_max(near_y)
             .fast_max(near_z.fast_max(self.t_min));
-        let far = far_x.fast_min(far_y).fast_min(far_z) * F32x8::splat(ROBUST_EXIT);
+        let far = far_x.fast_min(far_y).fast_min(far_z) * F32xN::splat(ROBUST_EXIT);
         let far = far.fast_min(limit);
         (lanes & near.simd_le(far).into(), near)
     }

@@ -1,34 +1,60 @@
 //! SIMD lanes: the only file that imports `wide`.
 //!
-//! `wide` picks the instructions at compile time: with AVX an `f32x8` is one 256-bit register,
-//! without it two SSE halves (same results, half the speed). [`Vec3x8`] is eight `glam::Vec3`s
-//! in structure-of-arrays form, with glam's method names and glam's operation order (`dot` is
-//! `(x x' + y y') + z z'`), so a formula reads the same in both backends and rounds the same.
+//! The packet width follows the build's target. A build with AVX-512 (`-C
+//! target-cpu=x86-64-v4`, or `native` on an AVX-512 CPU) has 16 lanes, one 512-bit register
+//! each, with comparisons in mask registers; every other build has 8 lanes: with AVX an `f32x8`
+//! is one 256-bit register, without it two SSE halves (same results, half the speed). Nothing
+//! but the time depends on the width: each lane computes what the scalar reference computes
+//! for its ray. [`Vec3xN`] is `LANES` `glam::Vec3`s in structure-of-arrays form, with glam's
+//! method names and glam's operation order (`dot` is `(x x' + y y') + z z'`), so a formula
+//! reads the same in both backends and rounds the same.
 
 use glam::Vec3;
 use std::ops::{Add, BitAnd, BitOr, BitOrAssign, Mul, Neg, Not, Sub};
 
-pub use wide::{f32x8 as F32x8, f64x8 as F64x8, i32x8 as I32x8, u32x8 as U32x8};
+pub use wide::f64x8 as F64x8;
+#[cfg(target_feature = "avx512f")]
+pub use wide::{f32x16 as F32xN, i32x16 as I32xN, u32x16 as U32xN};
+#[cfg(not(target_feature = "avx512f"))]
+pub use wide::{f32x8 as F32xN, i32x8 as I32xN, u32x8 as U32xN};
 
-/// Lanes in a packet.
-pub const LANES: usize = 8;
+/// Lanes in a packet: 16 in an AVX-512 build, 8 otherwise.
+pub const LANES: usize = if cfg!(target_feature = "avx512f") {
+    16
+} else {
+    8
+};
 
-/// A lane mask: which of a packet's 8 lanes a value or a step applies to.
+/// The f64 registers of 8 lanes that hold a packet's lanes widened ([`widen`]).
+pub const F64_PARTS: usize = LANES / 8;
+
+/// `[0, 1, 2, ...]`: each lane's index.
+const LANE_INDICES: [f32; LANES] = {
+    let mut indices = [0.0; LANES];
+    let mut lane = 0;
+    while lane < LANES {
+        indices[lane] = lane as f32;
+        lane += 1;
+    }
+    indices
+};
+
+/// A lane mask: which of a packet's lanes a value or a step applies to.
 ///
-/// Comparisons of `F32x8` and `U32x8` lanes give all-ones or all-zeros lanes of their own type;
-/// a `Mask8` holds those bits, so one mask can select floats, integers and vectors alike.
+/// Comparisons of `F32xN` and `U32xN` lanes give all-ones or all-zeros lanes of their own type;
+/// a `MaskN` holds those bits, so one mask can select floats, integers and vectors alike.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Mask8(F32x8);
+pub struct MaskN(F32xN);
 
-impl Mask8 {
+impl MaskN {
     /// No lane.
-    pub const NONE: Mask8 = Mask8(F32x8::ZERO);
+    pub const NONE: MaskN = MaskN(F32xN::ZERO);
 
     /// The first `n` lanes.
     #[inline]
-    pub fn first_lanes(n: usize) -> Mask8 {
-        let lane = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
-        lane.simd_lt(F32x8::splat(n as f32)).into()
+    pub fn first_lanes(n: usize) -> MaskN {
+        let lane = F32xN::new(LANE_INDICES);
+        lane.simd_lt(F32xN::splat(n as f32)).into()
     }
 
     /// Whether any lane is set.
@@ -57,38 +83,38 @@ impl Mask8 {
 
     /// `if_true` in the set lanes, `if_false` elsewhere.
     #[inline]
-    pub fn select(self, if_true: F32x8, if_false: F32x8) -> F32x8 {
+    pub fn select(self, if_true: F32xN, if_false: F32xN) -> F32xN {
         self.0.select(if_true, if_false)
     }
 
-    /// [`Mask8::select`] for integer lanes.
+    /// [`MaskN::select`] for integer lanes.
     #[inline]
-    pub fn select_u32(self, if_true: U32x8, if_false: U32x8) -> U32x8 {
+    pub fn select_u32(self, if_true: U32xN, if_false: U32xN) -> U32xN {
         self.0.to_bits().select(if_true, if_false)
     }
 }
 
-impl From<F32x8> for Mask8 {
+impl From<F32xN> for MaskN {
     /// The mask of a float comparison.
     #[inline]
-    fn from(comparison: F32x8) -> Mask8 {
-        Mask8(comparison)
+    fn from(comparison: F32xN) -> MaskN {
+        MaskN(comparison)
     }
 }
 
-impl From<U32x8> for Mask8 {
+impl From<U32xN> for MaskN {
     /// The mask of an integer comparison.
     #[inline]
-    fn from(comparison: U32x8) -> Mask8 {
-        Mask8(F32x8::from_bits(comparison))
+    fn from(comparison: U32xN) -> MaskN {
+        MaskN(F32xN::from_bits(comparison))
     }
 }
 
-impl From<I32x8> for Mask8 {
+impl From<I32xN> for MaskN {
     /// The mask of a signed integer comparison.
     #[inline]
-    fn from(comparison: I32x8) -> Mask8 {
-        Mask8(F32x8::from_bits(wide::bytemuck::cast(comparison)))
+    fn from(comparison: I32xN) -> MaskN {
+        MaskN(F32xN::from_bits(wide::bytemuck::cast(comparison)))
     }
 }
 
@@ -96,45 +122,47 @@ impl From<I32x8> for Mask8 {
 /// 2^31, and `NO_SPHERE` (`u32::MAX`) is -1 there, below every id, so nothing is ever below
 /// "no sphere" (and AVX2 compares signed integers in one instruction, unsigned ones in three).
 #[inline]
-pub fn id_below(a: U32x8, b: U32x8) -> Mask8 {
-    let (a, b): (I32x8, I32x8) = (wide::bytemuck::cast(a), wide::bytemuck::cast(b));
+pub fn id_below(a: U32xN, b: U32xN) -> MaskN {
+    let (a, b): (I32xN, I32xN) = (wide::bytemuck::cast(a), wide::bytemuck::cast(b));
     a.simd_lt(b).into()
 }
 
-impl BitAnd for Mask8 {
-    type Output = Mask8;
+impl BitAnd for MaskN {
+    type Output = MaskN;
     #[inline]
-    fn bitand(self, rhs: Mask8) -> Mask8 {
-        Mask8(self.0 & rhs.0)
+    fn bitand(self, rhs: MaskN) -> MaskN {
+        MaskN(self.0 & rhs.0)
     }
 }
 
-impl BitOr for Mask8 {
-    type Output = Mask8;
+impl BitOr for MaskN {
+    type Output = MaskN;
     #[inline]
-    fn bitor(self, rhs: Mask8) -> Mask8 {
-        Mask8(self.0 | rhs.0)
+    fn bitor(self, rhs: MaskN) -> MaskN {
+        MaskN(self.0 | rhs.0)
     }
 }
 
-impl BitOrAssign for Mask8 {
+impl BitOrAssign for MaskN {
     #[inline]
-    fn bitor_assign(&mut self, rhs: Mask8) {
+    fn bitor_assign(&mut self, rhs: MaskN) {
         self.0 |= rhs.0;
     }
 }
 
-impl Not for Mask8 {
-    type Output = Mask8;
+impl Not for MaskN {
+    type Output = MaskN;
     #[inline]
-    fn not(self) -> Mask8 {
-        Mask8(!self.0)
+    fn not(self) -> MaskN {
+        MaskN(!self.0)
     }
 }
 
-/// The instruction set `F32x8` compiles to in this build.
+/// The instruction set `F32xN` compiles to in this build.
 pub fn instruction_set() -> &'static str {
-    if cfg!(all(target_feature = "avx2", target_feature = "fma")) {
+    if cfg!(target_feature = "avx512f") {
+        "AVX-512, 16 lanes"
+    } else if cfg!(all(target_feature = "avx2", target_feature = "fma")) {
         "AVX2, 8 lanes"
     } else if cfg!(target_feature = "avx") {
         "AVX, 8 lanes"
@@ -145,105 +173,153 @@ pub fn instruction_set() -> &'static str {
     }
 }
 
-/// Whether `F32x8` is a native 8-wide register in this build (false: two halves or emulated).
+/// Whether `F32xN` is one native register in this build (false: two halves or emulated).
 pub fn native_width() -> bool {
     cfg!(target_feature = "avx")
 }
 
 /// `magnitude` with the sign of `sign`, lane by lane (`f32::copysign`).
 #[inline]
-pub fn copysign(magnitude: F32x8, sign: F32x8) -> F32x8 {
-    let sign_bit = F32x8::splat(-0.0);
+pub fn copysign(magnitude: F32xN, sign: F32xN) -> F32xN {
+    let sign_bit = F32xN::splat(-0.0);
     (magnitude & !sign_bit) | (sign & sign_bit)
 }
 
 /// The IEEE bits of each lane, as integers.
 #[inline]
-pub fn to_bits(x: F32x8) -> I32x8 {
+pub fn to_bits(x: F32xN) -> I32xN {
     wide::bytemuck::cast(x)
 }
 
 /// Floats from IEEE bits.
 #[inline]
-pub fn from_bits(bits: I32x8) -> F32x8 {
+pub fn from_bits(bits: I32xN) -> F32xN {
     wide::bytemuck::cast(bits)
 }
 
-/// Each lane widened to f64 (exact).
+/// Each integer lane converted to f32.
 #[inline]
-pub fn widen(x: F32x8) -> F64x8 {
-    // Spelled out lane by lane: `array::map` is not always inlined, and this form compiles to
-    // one conversion instruction.
-    let a = x.to_array();
-    F64x8::new([
-        a[0] as f64,
-        a[1] as f64,
-        a[2] as f64,
-        a[3] as f64,
-        a[4] as f64,
-        a[5] as f64,
-        a[6] as f64,
-        a[7] as f64,
-    ])
+pub fn int_to_float(x: I32xN) -> F32xN {
+    #[cfg(target_feature = "avx512f")]
+    {
+        F32xN::from_i32x16(x)
+    }
+    #[cfg(not(target_feature = "avx512f"))]
+    {
+        F32xN::from_i32x8(x)
+    }
 }
 
-/// Each lane rounded to f32, as `f64 as f32` does.
+/// Each lane widened to f64 (exact), 8 lanes to a part.
 #[inline]
-pub fn narrow(x: F64x8) -> F32x8 {
+pub fn widen(x: F32xN) -> [F64x8; F64_PARTS] {
     let a = x.to_array();
-    F32x8::new([
-        a[0] as f32,
-        a[1] as f32,
-        a[2] as f32,
-        a[3] as f32,
-        a[4] as f32,
-        a[5] as f32,
-        a[6] as f32,
-        a[7] as f32,
-    ])
+    let mut parts = [F64x8::ZERO; F64_PARTS];
+    for (part, a) in parts.iter_mut().zip(a.chunks_exact(8)) {
+        // Spelled out lane by lane: `array::map` is not always inlined, and this form compiles
+        // to one conversion instruction.
+        *part = F64x8::new([
+            a[0] as f64,
+            a[1] as f64,
+            a[2] as f64,
+            a[3] as f64,
+            a[4] as f64,
+            a[5] as f64,
+            a[6] as f64,
+            a[7] as f64,
+        ]);
+    }
+    parts
 }
 
-/// Eight `Vec3`s, one per lane.
+/// Each lane rounded to f32, as `f64 as f32` does: [`widen`]'s inverse.
+#[inline]
+pub fn narrow(parts: [F64x8; F64_PARTS]) -> F32xN {
+    let mut a = [0.0; LANES];
+    for (a, part) in a.chunks_exact_mut(8).zip(parts) {
+        let p = part.to_array();
+        a.copy_from_slice(&[
+            p[0] as f32,
+            p[1] as f32,
+            p[2] as f32,
+            p[3] as f32,
+            p[4] as f32,
+            p[5] as f32,
+            p[6] as f32,
+            p[7] as f32,
+        ]);
+    }
+    F32xN::new(a)
+}
+
+/// Records of 8 floats gathered into lanes: lane `i` of attribute `k` is
+/// `records[indices[i]][k]` (8 loads and one 8x8 transpose for each 8 lanes).
+#[inline(always)]
+pub fn gather_records(records: &[[f32; 8]], indices: &[usize; LANES]) -> [F32xN; 8] {
+    // Plain loops: `array::map` is not always inlined in this hot path.
+    let transposed = |indices: &[usize]| {
+        let mut rows = [wide::f32x8::ZERO; 8];
+        for (row, &index) in rows.iter_mut().zip(indices) {
+            *row = wide::f32x8::new(records[index]);
+        }
+        wide::f32x8::transpose(rows)
+    };
+    #[cfg(not(target_feature = "avx512f"))]
+    {
+        transposed(indices)
+    }
+    #[cfg(target_feature = "avx512f")]
+    {
+        let (low, high) = (transposed(&indices[..8]), transposed(&indices[8..]));
+        let mut attributes = [F32xN::ZERO; 8];
+        for ((attribute, low), high) in attributes.iter_mut().zip(low).zip(high) {
+            *attribute = wide::bytemuck::cast::<[wide::f32x8; 2], F32xN>([low, high]);
+        }
+        attributes
+    }
+}
+
+/// `LANES` `Vec3`s, one per lane.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Vec3x8 {
-    pub x: F32x8,
-    pub y: F32x8,
-    pub z: F32x8,
+pub struct Vec3xN {
+    pub x: F32xN,
+    pub y: F32xN,
+    pub z: F32xN,
 }
 
-impl Vec3x8 {
-    pub const ZERO: Vec3x8 = Vec3x8 {
-        x: F32x8::ZERO,
-        y: F32x8::ZERO,
-        z: F32x8::ZERO,
+impl Vec3xN {
+    pub const ZERO: Vec3xN = Vec3xN {
+        x: F32xN::ZERO,
+        y: F32xN::ZERO,
+        z: F32xN::ZERO,
     };
 
     #[inline]
-    pub fn splat(v: Vec3) -> Vec3x8 {
-        Vec3x8 {
-            x: F32x8::splat(v.x),
-            y: F32x8::splat(v.y),
-            z: F32x8::splat(v.z),
+    pub fn splat(v: Vec3) -> Vec3xN {
+        Vec3xN {
+            x: F32xN::splat(v.x),
+            y: F32xN::splat(v.y),
+            z: F32xN::splat(v.z),
         }
     }
 
     #[inline(always)]
-    pub fn from_array(vectors: [Vec3; LANES]) -> Vec3x8 {
-        Vec3x8::from_fn(|lane| vectors[lane])
+    pub fn from_array(vectors: [Vec3; LANES]) -> Vec3xN {
+        Vec3xN::from_fn(|lane| vectors[lane])
     }
 
     /// Lane `i` is `f(i)`. (A plain loop: `array::map` and `from_fn` are not always inlined.)
     #[inline(always)]
-    pub fn from_fn(mut f: impl FnMut(usize) -> Vec3) -> Vec3x8 {
+    pub fn from_fn(mut f: impl FnMut(usize) -> Vec3) -> Vec3xN {
         let (mut x, mut y, mut z) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
         for lane in 0..LANES {
             let v = f(lane);
             (x[lane], y[lane], z[lane]) = (v.x, v.y, v.z);
         }
-        Vec3x8 {
-            x: F32x8::new(x),
-            y: F32x8::new(y),
-            z: F32x8::new(z),
+        Vec3xN {
+            x: F32xN::new(x),
+            y: F32xN::new(y),
+            z: F32xN::new(z),
         }
     }
 
@@ -254,19 +330,19 @@ impl Vec3x8 {
     }
 
     #[inline]
-    pub fn dot(self, rhs: Vec3x8) -> F32x8 {
+    pub fn dot(self, rhs: Vec3xN) -> F32xN {
         (self.x * rhs.x) + (self.y * rhs.y) + (self.z * rhs.z)
     }
 
     #[inline]
-    pub fn length(self) -> F32x8 {
+    pub fn length(self) -> F32xN {
         self.dot(self).sqrt()
     }
 
     /// `if_true` in the lanes where `mask` is set, `if_false` elsewhere.
     #[inline]
-    pub fn select(mask: Mask8, if_true: Vec3x8, if_false: Vec3x8) -> Vec3x8 {
-        Vec3x8 {
+    pub fn select(mask: MaskN, if_true: Vec3xN, if_false: Vec3xN) -> Vec3xN {
+        Vec3xN {
             x: mask.select(if_true.x, if_false.x),
             y: mask.select(if_true.y, if_false.y),
             z: mask.select(if_true.z, if_false.z),
@@ -274,11 +350,11 @@ impl Vec3x8 {
     }
 }
 
-impl Add for Vec3x8 {
-    type Output = Vec3x8;
+impl Add for Vec3xN {
+    type Output = Vec3xN;
     #[inline]
-    fn add(self, rhs: Vec3x8) -> Vec3x8 {
-        Vec3x8 {
+    fn add(self, rhs: Vec3xN) -> Vec3xN {
+        Vec3xN {
             x: self.x + rhs.x,
             y: self.y + rhs.y,
             z: self.z + rhs.z,
@@ -286,11 +362,11 @@ impl Add for Vec3x8 {
     }
 }
 
-impl Sub for Vec3x8 {
-    type Output = Vec3x8;
+impl Sub for Vec3xN {
+    type Output = Vec3xN;
     #[inline]
-    fn sub(self, rhs: Vec3x8) -> Vec3x8 {
-        Vec3x8 {
+    fn sub(self, rhs: Vec3xN) -> Vec3xN {
+        Vec3xN {
             x: self.x - rhs.x,
             y: self.y - rhs.y,
             z: self.z - rhs.z,
@@ -298,11 +374,11 @@ impl Sub for Vec3x8 {
     }
 }
 
-impl Neg for Vec3x8 {
-    type Output = Vec3x8;
+impl Neg for Vec3xN {
+    type Output = Vec3xN;
     #[inline]
-    fn neg(self) -> Vec3x8 {
-        Vec3x8 {
+    fn neg(self) -> Vec3xN {
+        Vec3xN {
             x: -self.x,
             y: -self.y,
             z: -self.z,
@@ -311,11 +387,11 @@ impl Neg for Vec3x8 {
 }
 
 /// Scaling by one factor per lane (glam's `Vec3 * f32`).
-impl Mul<F32x8> for Vec3x8 {
-    type Output = Vec3x8;
+impl Mul<F32xN> for Vec3xN {
+    type Output = Vec3xN;
     #[inline]
-    fn mul(self, rhs: F32x8) -> Vec3x8 {
-        Vec3x8 {
+    fn mul(self, rhs: F32xN) -> Vec3xN {
+        Vec3xN {
             x: self.x * rhs,
             y: self.y * rhs,
             z: self.z * rhs,
@@ -324,11 +400,11 @@ impl Mul<F32x8> for Vec3x8 {
 }
 
 /// Component by component (glam's `Vec3 * Vec3`), for colours.
-impl Mul for Vec3x8 {
-    type Output = Vec3x8;
+impl Mul for Vec3xN {
+    type Output = Vec3xN;
     #[inline]
-    fn mul(self, rhs: Vec3x8) -> Vec3x8 {
-        Vec3x8 {
+    fn mul(self, rhs: Vec3xN) -> Vec3xN {
+        Vec3xN {
             x: self.x * rhs.x,
             y: self.y * rhs.y,
             z: self.z * rhs.z,
@@ -346,10 +422,10 @@ mod tests {
             std::array::from_fn(|i| Vec3::new(i as f32 * 0.37, -1.3, 2.0 / (i as f32 + 1.0)));
         let b: [Vec3; LANES] =
             std::array::from_fn(|i| Vec3::new(0.1, i as f32 - 3.7, 1e-3 * i as f32));
-        let (a8, b8) = (Vec3x8::from_array(a), Vec3x8::from_array(b));
-        let dots = a8.dot(b8).to_array();
-        let lengths = a8.length().to_array();
-        let sums = (a8 + b8 * a8.x - -b8).to_array();
+        let (a_lanes, b_lanes) = (Vec3xN::from_array(a), Vec3xN::from_array(b));
+        let dots = a_lanes.dot(b_lanes).to_array();
+        let lengths = a_lanes.length().to_array();
+        let sums = (a_lanes + b_lanes * a_lanes.x - -b_lanes).to_array();
         for i in 0..LANES {
             assert_eq!(dots[i].to_bits(), a[i].dot(b[i]).to_bits());
             assert_eq!(lengths[i].to_bits(), a[i].length().to_bits());
@@ -359,22 +435,33 @@ mod tests {
 
     #[test]
     fn masks_count_and_select() {
-        assert_eq!(Mask8::first_lanes(3).count(), 3);
-        assert_eq!(Mask8::first_lanes(8).count(), 8);
-        assert_eq!(Mask8::NONE.count(), 0);
-        assert_eq!((!Mask8::first_lanes(3)).bits(), 0b1111_1000);
-        let picked = Mask8::first_lanes(2)
-            .select(F32x8::ONE, F32x8::ZERO)
+        let all_lanes = (1u32 << LANES) - 1;
+        assert_eq!(MaskN::first_lanes(3).count(), 3);
+        assert_eq!(MaskN::first_lanes(LANES).count(), LANES as u64);
+        assert_eq!(MaskN::NONE.count(), 0);
+        assert_eq!((!MaskN::first_lanes(3)).bits(), all_lanes & !0b111);
+        let picked = MaskN::first_lanes(2)
+            .select(F32xN::ONE, F32xN::ZERO)
             .to_array();
-        assert_eq!(picked, [1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
-        let ids = U32x8::new([5, 6, 7, 8, 9, 10, 11, 12]);
-        let low: Mask8 = ids.simd_lt(U32x8::splat(7)).into();
+        assert_eq!(picked[..3], [1.0, 1.0, 0.0]);
+        assert!(picked[3..].iter().all(|&lane| lane == 0.0));
+        // 5, 6, 7, ...
+        let ids = U32xN::new(std::array::from_fn(|lane| lane as u32 + 5));
+        let low: MaskN = ids.simd_lt(U32xN::splat(7)).into();
         assert_eq!(low.bits(), 0b11);
-        let picked = low.select_u32(U32x8::splat(1), U32x8::splat(2)).to_array();
-        assert_eq!(picked, [1, 1, 2, 2, 2, 2, 2, 2]);
+        let picked = low.select_u32(U32xN::splat(1), U32xN::splat(2)).to_array();
+        assert_eq!(picked[..3], [1, 1, 2]);
+        assert!(picked[3..].iter().all(|&lane| lane == 2));
         assert!(low.lane(1) && !low.lane(2));
-        let below = id_below(ids, U32x8::new([6, 6, u32::MAX, 0, 10, 9, 12, 13]));
-        assert_eq!(below.bits(), 0b1101_0001);
-        assert_eq!(id_below(U32x8::splat(u32::MAX), ids).bits(), 0xff);
+        // Against 6, 6, none, 0, 10, 9, 12, 13, then each id + 1 from lane 8 on.
+        let others = [6, 6, u32::MAX, 0, 10, 9, 12, 13];
+        let below = id_below(
+            ids,
+            U32xN::new(std::array::from_fn(|lane| {
+                others.get(lane).copied().unwrap_or(lane as u32 + 6)
+            })),
+        );
+        assert_eq!(below.bits(), 0b1101_0001 | (all_lanes & !0xff));
+        assert_eq!(id_below(U32xN::splat(u32::MAX), ids).bits(), all_lanes);
     }
 }

@@ -14,7 +14,8 @@ use rayon::prelude::*;
 
 use crate::accel::{BuildOptions, Bvh};
 use crate::film::Framebuffer;
-use crate::packet::trace::Scratch8;
+use crate::packet::lanes::LANES;
+use crate::packet::trace::ScratchN;
 use crate::packet::PacketBackend;
 use crate::scalar::{Directions, ScalarBackend};
 use crate::scene::Scene;
@@ -32,7 +33,7 @@ pub use crate::scalar::RayCounts;
 pub enum Backend {
     /// One ray at a time, the reference.
     Scalar,
-    /// 8 rays at a time in SIMD lanes.
+    /// Packets of rays in SIMD lanes: 16 to a packet in an AVX-512 build, 8 otherwise.
     Packet,
 }
 
@@ -272,15 +273,15 @@ impl Tracer for ScalarBackend<'_> {
 }
 
 impl Tracer for PacketBackend<'_> {
-    type Scratch = Scratch8;
-    fn scratch(&self) -> Scratch8 {
+    type Scratch = ScratchN;
+    fn scratch(&self) -> ScratchN {
         PacketBackend::scratch(self)
     }
     fn trace(
         &self,
         directions: &Directions,
         colors: &mut [Vec3],
-        scratch: &mut Scratch8,
+        scratch: &mut ScratchN,
         counts: &mut RayCounts,
     ) {
         self.trace_primaries(directions, colors, scratch, counts);
@@ -292,14 +293,15 @@ impl Tracer for PacketBackend<'_> {
 const RAYS_PER_BATCH: u32 = 1024;
 
 /// Renders every pixel of `scene` with `tracer`, rows in parallel: each row in batches of
-/// whole pixels, each pixel's samples made here, traced by the backend (8 of them to a packet),
+/// whole pixels, each pixel's samples made here, traced by the backend (`LANES` to a packet),
 /// then averaged in sample order; with one sample, traced straight into the row.
 fn drive(scene: &Scene, primary: &PrimaryRays, tracer: &impl Tracer) -> (Framebuffer, RayCounts) {
     let mut film = Framebuffer::new(scene.render.width, scene.render.height);
     let width = film.width() as usize;
     let samples = primary.samples();
-    // A multiple of 8 pixels, so that a batch is whole packets but at the end of a row.
-    let pixels_per_batch = 8 * (RAYS_PER_BATCH / 8 / samples).max(1);
+    // A multiple of `LANES` pixels, so that a batch is whole packets but at the end of a row.
+    let lanes = LANES as u32;
+    let pixels_per_batch = lanes * (RAYS_PER_BATCH / lanes / samples).max(1);
     let rays = film
         .pixels_mut()
         .par_chunks_mut(width)
