@@ -28,24 +28,67 @@ pub const LANES: usize = if cfg!(target_feature = "avx512f") {
 /// The f64 registers of 8 lanes that hold a packet's lanes widened ([`widen`]).
 pub const F64_PARTS: usize = LANES / 8;
 
-/// `[0, 1, 2, ...]`: each lane's index.
-const LANE_INDICES: [f32; LANES] = {
-    let mut indices = [0.0; LANES];
-    let mut lane = 0;
-    while lane < LANES {
-        indices[lane] = lane as f32;
-        lane += 1;
-    }
-    indices
-};
-
 /// A lane mask: which of a packet's lanes a value or a step applies to.
 ///
-/// Comparisons of `F32xN` and `U32xN` lanes give all-ones or all-zeros lanes of their own type;
-/// a `MaskN` holds those bits, so one mask can select floats, integers and vectors alike.
+/// In an AVX-512 build it is a mask register (`__mmask16`, bit `i` for lane `i`), as AVX-512
+/// compares, blends and tests; otherwise it is a vector of all-ones or all-zeros lanes, as AVX2
+/// compares and blends. Comparisons of `F32xN`, `U32xN` and `I32xN` lanes convert into it, so
+/// one mask can select floats, integers and vectors alike.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MaskN(F32xN);
+pub struct MaskN(MaskBits);
 
+#[cfg(target_feature = "avx512f")]
+type MaskBits = u16;
+#[cfg(not(target_feature = "avx512f"))]
+type MaskBits = F32xN;
+
+#[cfg(target_feature = "avx512f")]
+use safe_arch::{blend_varying_i32_m512i, blend_varying_m512, cmp_op_mask_i32, m512, m512i};
+
+#[cfg(target_feature = "avx512f")]
+impl MaskN {
+    /// No lane.
+    pub const NONE: MaskN = MaskN(0);
+
+    /// The first `n` lanes.
+    #[inline]
+    pub fn first_lanes(n: usize) -> MaskN {
+        MaskN(((1u32 << n) - 1) as u16)
+    }
+
+    /// Bit `i` set where lane `i` is.
+    #[inline]
+    pub fn bits(self) -> u32 {
+        u32::from(self.0)
+    }
+
+    /// `if_true` in the set lanes, `if_false` elsewhere.
+    #[inline]
+    pub fn select(self, if_true: F32xN, if_false: F32xN) -> F32xN {
+        blend_varying_m512(m512(if_false.into()), m512(if_true.into()), self.0)
+            .0
+            .into()
+    }
+
+    /// [`MaskN::select`] for integer lanes.
+    #[inline]
+    pub fn select_u32(self, if_true: U32xN, if_false: U32xN) -> U32xN {
+        blend_varying_i32_m512i(m512i(if_false.into()), m512i(if_true.into()), self.0)
+            .0
+            .into()
+    }
+
+    /// The mask of a comparison's all-ones lanes: their sign bits, which the compiler reads
+    /// straight from the mask register the comparison set.
+    #[inline]
+    fn of_lanes(comparison: I32xN) -> MaskN {
+        use std::arch::x86_64::_MM_CMPINT_LT;
+        let (lanes, zero) = (m512i(comparison.into()), m512i(I32xN::ZERO.into()));
+        MaskN(cmp_op_mask_i32::<_MM_CMPINT_LT>(lanes, zero))
+    }
+}
+
+#[cfg(not(target_feature = "avx512f"))]
 impl MaskN {
     /// No lane.
     pub const NONE: MaskN = MaskN(F32xN::ZERO);
@@ -53,32 +96,14 @@ impl MaskN {
     /// The first `n` lanes.
     #[inline]
     pub fn first_lanes(n: usize) -> MaskN {
-        let lane = F32xN::new(LANE_INDICES);
+        let lane = F32xN::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
         lane.simd_lt(F32xN::splat(n as f32)).into()
-    }
-
-    /// Whether any lane is set.
-    #[inline]
-    pub fn any(self) -> bool {
-        self.0.any()
-    }
-
-    /// The lanes that are set, counted.
-    #[inline]
-    pub fn count(self) -> u64 {
-        u64::from(self.bits().count_ones())
     }
 
     /// Bit `i` set where lane `i` is.
     #[inline]
     pub fn bits(self) -> u32 {
         self.0.to_bitmask()
-    }
-
-    /// Whether lane `lane` is set.
-    #[inline]
-    pub fn lane(self, lane: usize) -> bool {
-        self.bits() & (1 << lane) != 0
     }
 
     /// `if_true` in the set lanes, `if_false` elsewhere.
@@ -92,13 +117,39 @@ impl MaskN {
     pub fn select_u32(self, if_true: U32xN, if_false: U32xN) -> U32xN {
         self.0.to_bits().select(if_true, if_false)
     }
+
+    /// The mask of a comparison's all-ones lanes.
+    #[inline]
+    fn of_lanes(comparison: I32xN) -> MaskN {
+        MaskN(from_bits(comparison))
+    }
+}
+
+impl MaskN {
+    /// Whether any lane is set.
+    #[inline]
+    pub fn any(self) -> bool {
+        self.bits() != 0
+    }
+
+    /// The lanes that are set, counted.
+    #[inline]
+    pub fn count(self) -> u64 {
+        u64::from(self.bits().count_ones())
+    }
+
+    /// Whether lane `lane` is set.
+    #[inline]
+    pub fn lane(self, lane: usize) -> bool {
+        self.bits() & (1 << lane) != 0
+    }
 }
 
 impl From<F32xN> for MaskN {
     /// The mask of a float comparison.
     #[inline]
     fn from(comparison: F32xN) -> MaskN {
-        MaskN(comparison)
+        MaskN::of_lanes(wide::bytemuck::cast(comparison))
     }
 }
 
@@ -106,7 +157,7 @@ impl From<U32xN> for MaskN {
     /// The mask of an integer comparison.
     #[inline]
     fn from(comparison: U32xN) -> MaskN {
-        MaskN(F32xN::from_bits(comparison))
+        MaskN::of_lanes(wide::bytemuck::cast(comparison))
     }
 }
 
@@ -114,7 +165,7 @@ impl From<I32xN> for MaskN {
     /// The mask of a signed integer comparison.
     #[inline]
     fn from(comparison: I32xN) -> MaskN {
-        MaskN(F32xN::from_bits(wide::bytemuck::cast(comparison)))
+        MaskN::of_lanes(wide::bytemuck::cast(comparison))
     }
 }
 
