@@ -35,6 +35,7 @@ const LEAF7_EBX: u32 = bit(cfg!(target_feature = "bmi1"), 3)
     | bit(cfg!(target_feature = "bmi2"), 8)
     | bit(cfg!(target_feature = "avx512f"), 16)
     | bit(cfg!(target_feature = "avx512dq"), 17)
+    | bit(cfg!(target_feature = "avx512cd"), 28)
     | bit(cfg!(target_feature = "avx512bw"), 30)
     | bit(cfg!(target_feature = "avx512vl"), 31);
 

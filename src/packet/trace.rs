@@ -229,9 +229,12 @@ impl<'a> PacketBackend<'a> {
         for (first, colors) in (0..).step_by(LANES).zip(colors.chunks_mut(LANES)) {
             let primary = self.primary(directions, first, colors.len());
             observer.traced_n(RayKind::Primary, &primary);
-            let traced = trace_ray_n(&self.frame, primary, depth, scratch, observer);
-            for (color, traced) in colors.iter_mut().zip(traced.to_array()) {
-                *color = traced;
+            let traced = trace_ray_n(&self.frame, primary, depth, scratch, observer).to_array();
+            // A whole packet is one store of its lanes: Vec3s copied one at a time reload
+            // 12-byte pieces of the transposed lanes, and some of those straddle two stores.
+            match <&mut [Vec3; LANES]>::try_from(&mut *colors) {
+                Ok(packet) => *packet = traced,
+                Err(_) => colors.copy_from_slice(&traced[..colors.len()]),
             }
         }
     }
