@@ -1,4 +1,4 @@
-//! SIMD lanes: the only file that imports `wide`.
+//! SIMD lanes: the only file that imports `wide` (and `safe_arch`, for AVX-512's mask registers).
 //!
 //! The packet width follows the build's target. A build with AVX-512 (`-C
 //! target-cpu=x86-64-v4`, or `native` on an AVX-512 CPU) has 16 lanes, one 512-bit register
