@@ -306,28 +306,30 @@ fn drive(scene: &Scene, primary: &PrimaryRays, tracer: &impl Tracer) -> (Framebu
         .pixels_mut()
         .par_chunks_mut(width)
         .enumerate()
-        .map(|(row, out)| {
-            let mut counts = RayCounts::default();
-            let mut scratch = tracer.scratch();
-            let mut directions = Directions::default();
-            let mut colors = Vec::new();
-            for (first, pixels) in (0u32..)
-                .step_by(pixels_per_batch as usize)
-                .zip(out.chunks_mut(pixels_per_batch as usize))
-            {
-                directions.clear();
-                let columns = first..first + pixels.len() as u32;
-                primary.directions(row as u32, columns, &mut directions);
-                if samples == 1 {
-                    tracer.trace(&directions, pixels, &mut scratch, &mut counts);
-                } else {
-                    colors.resize(directions.len(), Vec3::ZERO);
-                    tracer.trace(&directions, &mut colors, &mut scratch, &mut counts);
-                    average_samples(&colors, samples, pixels);
+        // The scratch, directions and colours are kept from row to row of one split of the
+        // work (rayon makes a few per thread) rather than allocated and grown for each row.
+        .map_init(
+            || (tracer.scratch(), Directions::default(), Vec::new()),
+            |(scratch, directions, colors), (row, out)| {
+                let mut counts = RayCounts::default();
+                for (first, pixels) in (0u32..)
+                    .step_by(pixels_per_batch as usize)
+                    .zip(out.chunks_mut(pixels_per_batch as usize))
+                {
+                    directions.clear();
+                    let columns = first..first + pixels.len() as u32;
+                    primary.directions(row as u32, columns, directions);
+                    if samples == 1 {
+                        tracer.trace(directions, pixels, scratch, &mut counts);
+                    } else {
+                        colors.resize(directions.len(), Vec3::ZERO);
+                        tracer.trace(directions, colors, scratch, &mut counts);
+                        average_samples(colors, samples, pixels);
+                    }
                 }
-            }
-            counts
-        })
+                counts
+            },
+        )
         .reduce(RayCounts::default, |a, b| a + b);
     (film, rays)
 }
