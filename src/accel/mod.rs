@@ -198,7 +198,7 @@ pub const MAX_BINS: u32 = 64;
 
 impl Default for BuildOptions {
     /// Leaves of up to 8 spheres: on fields of 10^3 to 10^6 spheres the packet backend traced
-    /// 6-9% faster than with leaves of 4 (a packet tests a sphere for 8 lanes about as fast
+    /// 6-9% faster than with leaves of 4 (an 8-lane packet tests a sphere about as fast
     /// as it tests a box), and the tree is smaller.
     fn default() -> Self {
         BuildOptions {

@@ -124,7 +124,7 @@ pub fn reflect_ray(ray: Vec3, normal: Vec3) -> Vec3 {
 
 /// `x^n` for `0 < x <= 1` (a cosine) and `n >= 0` (a Phong exponent), as `2^(n log2 x)`.
 ///
-/// `f32::powf` would do, but the packet backend needs a pow it can evaluate 8 lanes at a time
+/// `f32::powf` would do, but the packet backend needs a pow it can evaluate in every lane at once
 /// with bit-identical results; this is that algorithm, written with plain multiplies and adds
 /// (no fused multiply-add) so both sides round the same way. Relative error is about 1e-6 for
 /// the exponents that matter (`|n log2 x| < 30`), far below one 8-bit level.
