@@ -45,7 +45,7 @@ pub struct LevelN {
     pub bounced: MaskN,
 }
 
-/// What `trace_ray_n` keeps from packet to packet, allocated once per row.
+/// What `trace_ray_n` keeps from packet to packet, made once per split of the driver's rows.
 #[derive(Debug, Clone)]
 pub struct ScratchN {
     /// One level per bounce, and one for the primary hit.
