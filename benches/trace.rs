@@ -11,7 +11,7 @@ use criterion::{
     criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, Throughput,
 };
 use raypack::bench::replay::{packet_hits, packets, record, scalar_hits};
-use raypack::packet::GeometryN;
+use raypack::packet::{GeometryN, SpheresN};
 use raypack::render::{self, render, with_threads, Accel, Backend, RenderOptions, Rendered};
 use raypack::scalar::{Geometry, RayKind};
 use raypack::scene::random::random_scene;
@@ -80,7 +80,8 @@ fn rays(c: &mut Criterion) {
             let (bvh, _) = render::build(&scene, accel);
             let recording = record(&scene, &bvh);
             let geometry = Geometry::new(&scene.spheres, &bvh);
-            let geometry_n = GeometryN::new(&scene, &bvh);
+            let spheres_n = SpheresN::new(&scene, &bvh.order);
+            let geometry_n = GeometryN::new(&spheres_n, &bvh);
             for kind in RayKind::ALL {
                 let rays = recording.rays(kind);
                 if rays.is_empty() {

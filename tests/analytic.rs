@@ -13,7 +13,7 @@ use raypack::accel::{BuildOptions, Bvh};
 use raypack::film::Framebuffer;
 use raypack::packet::lanes::{MaskN, LANES};
 use raypack::packet::trace::ScratchN;
-use raypack::packet::{trace_ray_n, FrameN, RayN};
+use raypack::packet::{trace_ray_n, FrameN, GeometryN, RayN, SpheresN};
 use raypack::render::{render, Accel, Backend, RayCounts, RenderOptions, RenderStats};
 use raypack::scalar::intersect::{direction_scale, intersect_ray_sphere};
 use raypack::scalar::{trace_ray, Frame, Hit, Ray};
@@ -199,7 +199,8 @@ fn trace_one(tracer: Tracer, scene: &Scene, ray: Ray, depth: u32) -> (Vec3, RayC
                 ..RayN::from([ray; LANES])
             };
             let mut scratch = ScratchN::new(depth, scene.lights.len());
-            let frame = FrameN::new(scene, &bvh);
+            let spheres = SpheresN::new(scene, &bvh.order);
+            let frame = FrameN::new(scene, &spheres, &bvh);
             trace_ray_n(&frame, packet, depth, &mut scratch, &mut counts).to_array()[0]
         }
     };
@@ -222,9 +223,9 @@ fn closest_hits(ray: Ray, spheres: &[Sphere]) -> Vec<(Tracer, Option<Hit>)> {
             let hit = match tracer.backend {
                 Backend::Scalar => Frame::new(&scene, &bvh).geometry.closest_hit(&ray),
                 Backend::Packet => {
-                    let hits = FrameN::new(&scene, &bvh)
-                        .geometry
-                        .closest_hit_n(&RayN::from([ray; LANES]));
+                    let spheres = SpheresN::new(&scene, &bvh.order);
+                    let hits =
+                        GeometryN::new(&spheres, &bvh).closest_hit_n(&RayN::from([ray; LANES]));
                     let lanes: Vec<Option<Hit>> = (0..LANES).map(|lane| hits.lane(lane)).collect();
                     assert!(
                         lanes.iter().all(|hit| *hit == lanes[0]),
@@ -248,8 +249,8 @@ fn occlusions(ray: Ray, spheres: &[Sphere]) -> Vec<(Tracer, bool)> {
             let blocked = match tracer.backend {
                 Backend::Scalar => Frame::new(&scene, &bvh).geometry.occluded(&ray),
                 Backend::Packet => {
-                    let blocked = FrameN::new(&scene, &bvh)
-                        .geometry
+                    let spheres = SpheresN::new(&scene, &bvh.order);
+                    let blocked = GeometryN::new(&spheres, &bvh)
                         .occluded_n(&RayN::from([ray; LANES]), &mut 0)
                         .count();
                     let lanes = LANES as u64;

@@ -19,7 +19,7 @@ use raypack::accel::{BuildOptions, Bvh};
 use raypack::film::Framebuffer;
 use raypack::packet::lanes::{F32xN, MaskN, LANES};
 use raypack::packet::shade::pow_n;
-use raypack::packet::{GeometryN, RayN};
+use raypack::packet::{GeometryN, RayN, SpheresN};
 use raypack::render::{
     render, with_threads, Accel, Backend, RayCounts, RenderOptions, RenderStats,
 };
@@ -320,7 +320,8 @@ fn check_packet(
     for (tree, bvh) in trees {
         let label = format!("{label}, {tree}");
         let scalar = Geometry::new(&scene.spheres, bvh);
-        let packet = GeometryN::new(scene, bvh);
+        let spheres = SpheresN::new(scene, &bvh.order);
+        let packet = GeometryN::new(&spheres, bvh);
         check_lanes(&label, &oracle, &scalar, &packet, rays, active, from_camera);
     }
     for (lane, ray) in rays.iter().enumerate() {

@@ -18,10 +18,7 @@ use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 use wide::f32x4;
 
-use super::{
-    origin_reach, ray_origin_bounds, sphere_bounds, Aabb, BuildOptions, Bvh, Node, MAX_BINS,
-    MAX_DEPTH,
-};
+use super::{origin_reach, sphere_bounds, Aabb, BuildOptions, Bvh, Node, MAX_BINS, MAX_DEPTH};
 use crate::scene::Sphere;
 
 /// Below this many spheres a subtree is built on the current thread: a fork costs more than it
@@ -44,7 +41,7 @@ const UNFILLED: Node = Node {
 /// takes 32 more levels, so no tree is deeper than `MAX_DEPTH`.
 const SAH_DEPTH: usize = MAX_DEPTH - 32;
 
-pub(super) fn build(spheres: &[Sphere], camera: Vec3, options: &BuildOptions) -> Bvh {
+pub(super) fn build(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) -> Bvh {
     assert!(
         options.max_leaf >= 1,
         "BuildOptions::max_leaf must be at least 1"
@@ -62,10 +59,9 @@ pub(super) fn build(spheres: &[Sphere], camera: Vec3, options: &BuildOptions) ->
             order,
         };
     }
-    let origins = ray_origin_bounds(spheres, camera);
     let mut boxes: Vec<Box3> = spheres
         .par_iter()
-        .map(|sphere| Box3::from(sphere_bounds(sphere, origin_reach(&origins, sphere.center))))
+        .map(|sphere| Box3::from(sphere_bounds(sphere, origin_reach(origins, sphere.center))))
         .collect();
     let extent = Extent::of(&boxes);
     let builder = Builder {

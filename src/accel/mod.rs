@@ -35,6 +35,8 @@
 mod build;
 mod refit;
 
+pub use refit::Placement;
+
 #[cfg(test)]
 mod tests;
 
@@ -246,7 +248,14 @@ impl Bvh {
     /// # Panics
     /// If `options` are out of range (see [`BuildOptions`]) or there are 2^32 spheres or more.
     pub fn build(spheres: &[Sphere], camera: Vec3, options: &BuildOptions) -> Bvh {
-        build::build(spheres, camera, options)
+        Bvh::build_for(spheres, &ray_origin_bounds(spheres, camera), options)
+    }
+
+    /// [`Bvh::build`] for rays from anywhere in `origins`, which must hold every ray origin:
+    /// the camera position and every sphere (see [`ray_origin_bounds`]). A tree built for the
+    /// box of an animation's every camera position and sphere serves all of its frames.
+    pub fn build_for(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) -> Bvh {
+        build::build(spheres, origins, options)
     }
 
     /// New sphere positions/radii, same count and order: boxes recomputed bottom-up, topology
@@ -255,7 +264,25 @@ impl Bvh {
     /// # Panics
     /// If `spheres` does not have as many spheres as the tree.
     pub fn refit(&mut self, spheres: &[Sphere], camera: Vec3) {
-        refit::refit(self, spheres, camera);
+        self.refit_for(spheres, &ray_origin_bounds(spheres, camera));
+    }
+
+    /// [`Bvh::refit`] for rays from anywhere in `origins` (see [`Bvh::build_for`]).
+    pub fn refit_for(&mut self, spheres: &[Sphere], origins: &Aabb) {
+        refit::refit(self, spheres, origins);
+    }
+
+    /// [`Bvh::refit_for`] when only the spheres `moved` changed: their leaves' boxes and every
+    /// box above them are recomputed, the rest kept. The result is the box a full refit gives
+    /// to every node. `placement` is [`Placement::of`] this tree.
+    pub fn refit_spheres(
+        &mut self,
+        placement: &Placement,
+        spheres: &[Sphere],
+        moved: &[u32],
+        origins: &Aabb,
+    ) {
+        refit::refit_spheres(self, placement, spheres, moved, origins);
     }
 
     /// The tree's SAH cost, normalised by the root's area: the expected cost of node visits

@@ -27,7 +27,7 @@ use rayon::prelude::*;
 
 use crate::error::Error;
 use crate::film;
-use crate::render::{self, Accel, AovSet, Backend, RayCounts, RenderOptions, RenderStats};
+use crate::render::{Accel, AovSet, Backend, Prepared, RayCounts, RenderOptions, RenderStats};
 use crate::scene::{Animation, RenderOverrides, Scene};
 
 /// Images below this many pixels are rendered one per worker, side by side: splitting a small
@@ -42,6 +42,9 @@ pub struct Input {
     /// What `{scene}` becomes in output names: the file stem.
     pub stem: String,
     pub animation: Animation,
+    /// How long reading and checking the scene file took (counted in the first of its images
+    /// that a run renders).
+    pub load: Duration,
 }
 
 /// One image of a batch.
@@ -162,13 +165,50 @@ pub struct Settings {
     pub keep_going: bool,
 }
 
+/// What became of one image of a batch.
+pub enum Event<'a> {
+    /// Traced, and written or not.
+    Rendered(Rendered<'a>),
+    /// Its frame could not be read (a per-frame sphere file missing or bad): nothing traced.
+    Invalid { job: &'a Job, error: Error },
+}
+
 /// One image, traced, and whether it was written.
 pub struct Rendered<'a> {
     pub job: &'a Job,
     /// The frame's scene, with the command line's overrides.
     pub scene: &'a Scene,
     pub stats: RenderStats,
+    pub times: StageTimes,
     pub written: Result<(), Error>,
+}
+
+/// Where an image's time went.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    /// Reading the frame's sphere files, and for the first image of a scene in this run, the
+    /// scene file.
+    pub load: Duration,
+    /// Bringing the tree and the packet layout to the frame.
+    pub build: Duration,
+    /// Tracing, from the first ray to the last.
+    pub trace: Duration,
+    /// Encoding and writing the image.
+    pub write: Duration,
+    /// All of the image's time: these and whatever lies between them.
+    pub total: Duration,
+}
+
+impl StageTimes {
+    fn add(self, other: StageTimes) -> StageTimes {
+        StageTimes {
+            load: self.load + other.load,
+            build: self.build + other.build,
+            trace: self.trace + other.trace,
+            write: self.write + other.write,
+            total: self.total + other.total,
+        }
+    }
 }
 
 /// What a run did.
@@ -178,7 +218,11 @@ pub struct Summary {
     pub finished: usize,
     /// Images traced but not written.
     pub failed: usize,
+    /// Images whose frame could not be read.
+    pub invalid: usize,
     pub rays: RayCounts,
+    /// The images' stage times, added up (over workers, for images rendered side by side).
+    pub times: StageTimes,
     /// Wall-clock time of the whole run.
     pub elapsed: Duration,
 }
@@ -187,7 +231,9 @@ impl Summary {
     fn add(mut self, other: Summary) -> Summary {
         self.finished += other.finished;
         self.failed += other.failed;
+        self.invalid += other.invalid;
         self.rays = self.rays + other.rays;
+        self.times = self.times.add(other.times);
         self
     }
 
@@ -201,70 +247,123 @@ impl Summary {
 }
 
 /// Renders and writes `jobs` on the current rayon pool, calling `report` once per image as it
-/// is written (from any worker), until done or `stop` is requested.
-pub fn run(
-    inputs: &[Input],
+/// is written or refused (from any worker), until done or `stop` is requested.
+///
+/// Each scene is prepared once ([`Prepared`]) and brought from frame to frame, so that an image
+/// costs its tracing; images of one scene are in ascending frame order.
+pub fn run<'a>(
+    inputs: &'a [Input],
     jobs: &[Job],
     settings: &Settings,
     stop: &Stop,
-    report: &(dyn Fn(Rendered<'_>) + Sync),
+    report: &(dyn Fn(Event<'_>) + Sync),
 ) -> Summary {
     let start = Instant::now();
     let failed = AtomicBool::new(false);
-    let render_one = |job: &Job| -> Summary {
+    let load_reported: Vec<AtomicBool> = inputs.iter().map(|_| AtomicBool::new(false)).collect();
+    // The scene last prepared on this worker, if any, and which input it is.
+    let render_one = |prepared: &mut Option<(usize, Prepared<'a>)>, job: &Job| -> Summary {
         if stop.requested().is_some() || failed.load(Ordering::Relaxed) {
             return Summary::default();
         }
-        let animation = &inputs[job.input].animation;
-        let scene = animation
-            .scene_at(job.frame)
-            .with_overrides(&settings.overrides);
+        let started = Instant::now();
+        let input = &inputs[job.input];
+        let prepared = match prepared {
+            Some((index, prepared)) if *index == job.input => prepared,
+            _ => {
+                let fresh = Prepared::new(
+                    &input.animation,
+                    settings.overrides,
+                    settings.accel,
+                    settings.backend,
+                );
+                &mut prepared.insert((job.input, fresh)).1
+            }
+        };
+        let updated = match prepared.update(job.frame) {
+            Ok(updated) => updated,
+            Err(error) => {
+                if !settings.keep_going {
+                    failed.store(true, Ordering::Relaxed);
+                }
+                report(Event::Invalid {
+                    job,
+                    error: error.into(),
+                });
+                return Summary {
+                    invalid: 1,
+                    ..Summary::default()
+                };
+            }
+        };
         let options = RenderOptions {
             frame: job.frame,
             aovs: settings.aovs,
             ..RenderOptions::new(settings.backend, settings.accel)
         };
-        // The scene was validated when it was loaded and the overrides when they were parsed.
-        let rendered = render::render(&scene, &options).expect("a valid scene");
+        let rendered = prepared.render(&updated, &options);
         let stats = rendered.stats;
+        let writing = Instant::now();
         // Written to a temporary file renamed into place: no partial image under its name.
         let written = film::write(&rendered.framebuffer, &rendered.aovs, &job.path);
+        let write = writing.elapsed();
+        let first_of_scene = !load_reported[job.input].swap(true, Ordering::Relaxed);
+        let scene_load = if first_of_scene {
+            input.load
+        } else {
+            Duration::ZERO
+        };
+        let times = StageTimes {
+            load: scene_load + updated.load,
+            build: updated.build,
+            trace: stats.elapsed,
+            write,
+            total: scene_load + started.elapsed(),
+        };
         let ok = written.is_ok();
         if !ok && !settings.keep_going {
             failed.store(true, Ordering::Relaxed);
         }
-        report(Rendered {
+        report(Event::Rendered(Rendered {
             job,
-            scene: &scene,
+            scene: prepared.scene(),
             stats,
+            times,
             written,
-        });
+        }));
         Summary {
             finished: usize::from(ok),
             failed: usize::from(!ok),
             rays: stats.rays,
-            elapsed: Duration::ZERO,
+            times,
+            ..Summary::default()
         }
     };
     let small: Vec<bool> = inputs
         .iter()
         .map(|input| {
-            let scene = input.animation.scene().clone();
-            scene.with_overrides(&settings.overrides).pixel_count() < SMALL_IMAGE_PIXELS
+            let scene = input.animation.scene();
+            let overrides = &settings.overrides;
+            let width = overrides.width.unwrap_or(scene.render.width);
+            let height = overrides.height.unwrap_or(scene.render.height);
+            u64::from(width) * u64::from(height) < SMALL_IMAGE_PIXELS
         })
         .collect();
     let (small_jobs, large_jobs): (Vec<&Job>, Vec<&Job>) =
         jobs.iter().partition(|job| small[job.input]);
-    // Small images side by side; the driver's own row loop nested inside is cheap, since
-    // rayon runs it on the worker that started it unless another one is idle.
+    // Small images side by side, each worker keeping the scene it last prepared for the next
+    // image of its share (consecutive images, so mostly of one scene); the driver's own row
+    // loop nested inside is cheap, since rayon runs it on the worker that started it unless
+    // another one is idle.
     let side_by_side = small_jobs
         .par_iter()
-        .map(|job| render_one(job))
+        .map_init(|| None, |prepared, job| render_one(prepared, job))
         .reduce(Summary::default, Summary::add);
-    // Large images one after another, each over all workers.
+    // Large images one after another, each over all workers, through one preparation a scene.
+    let mut prepared = None;
     let one_by_one = large_jobs
         .iter()
-        .map(|job| render_one(job))
+        .map(|job| render_one(&mut prepared, job))
         .fold(Summary::default(), Summary::add);
     Summary {
         elapsed: start.elapsed(),
@@ -283,6 +382,7 @@ mod tests {
             name: format!("{name}.toml"),
             stem: name.to_owned(),
             animation: parse_animation(&source, name).unwrap(),
+            load: Duration::ZERO,
         }
     }
 

@@ -20,7 +20,7 @@ use super::progress::Progress;
 use super::{Config, Rays, Summary};
 use crate::accel::Bvh;
 use crate::packet::lanes::{MaskN, LANES};
-use crate::packet::{GeometryN, ObserverN, PacketBackend, RayN};
+use crate::packet::{GeometryN, ObserverN, PacketBackend, RayN, SpheresN};
 use crate::render::{Accel, PrimaryRays};
 use crate::scalar::{Directions, Geometry, Ray, RayKind};
 use crate::scene::Scene;
@@ -82,7 +82,8 @@ impl ObserverN for Recording {
 /// Records every ray a packet render of `scene` traces, by watching it render the frame (on
 /// the calling thread; the image is thrown away).
 pub fn record(scene: &Scene, bvh: &Bvh) -> Recording {
-    let backend = PacketBackend::new(scene, bvh);
+    let spheres = SpheresN::new(scene, &bvh.order);
+    let backend = PacketBackend::new(scene, &spheres, bvh);
     let primary = PrimaryRays::new(scene, 0);
     let mut recording = Recording::default();
     let mut scratch = backend.scratch();
@@ -197,7 +198,8 @@ pub fn replay(
 ) -> Replay {
     let (warmup, runs) = (config.warmup, config.runs);
     let geometry = Geometry::new(&scene.spheres, bvh);
-    let geometry_n = GeometryN::new(scene, bvh);
+    let spheres_n = SpheresN::new(scene, &bvh.order);
+    let geometry_n = GeometryN::new(&spheres_n, bvh);
     let mut kinds = Vec::new();
     'kinds: for kind in RayKind::ALL {
         let rays = recording.rays(kind);
@@ -289,9 +291,10 @@ mod tests {
         for accel in [Accel::None, Accel::Bvh] {
             let (bvh, _) = render::build(&scene, accel);
             let recording = record(&scene, &bvh);
+            let spheres_n = SpheresN::new(&scene, &bvh.order);
             let (geometry, geometry_n) = (
                 Geometry::new(&scene.spheres, &bvh),
-                GeometryN::new(&scene, &bvh),
+                GeometryN::new(&spheres_n, &bvh),
             );
             for kind in RayKind::ALL {
                 let rays = recording.rays(kind);

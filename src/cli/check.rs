@@ -20,7 +20,7 @@ pub fn run(args: &CheckArgs) -> Result<(), Failure> {
     let mut invalid = Vec::new();
     for path in scenes {
         let start = Instant::now();
-        match scene::load(path) {
+        match scene::load(path).and_then(|loaded| frame_files_present(&loaded).map(|_| loaded)) {
             Ok(loaded) => eprintln!(
                 "{}: ok: {}; loaded in {:.3} s",
                 path.display(),
@@ -42,6 +42,31 @@ pub fn run(args: &CheckArgs) -> Result<(), Failure> {
         }),
         None => Ok(()),
     }
+}
+
+/// Refuses a scene whose per-frame sphere files are not all there, saying how many are and
+/// naming the first that is not (`render` would refuse that frame).
+fn frame_files_present(loaded: &Loaded) -> Result<(), raypack::Error> {
+    let frames = loaded.animation.frames();
+    for file in loaded.animation.frame_files() {
+        let missing: Vec<u32> = (0..frames)
+            .filter(|&frame| !file.path(frame).is_file())
+            .collect();
+        if let Some(&first) = missing.first() {
+            return Err(raypack::Error::Scene(raypack::SceneError {
+                file: file.as_str().to_owned(),
+                location: None,
+                key: None,
+                message: format!(
+                    "{} of the {} frame files exist; the first missing is {} (frame {first})",
+                    frames as usize - missing.len(),
+                    frames,
+                    file.path(first).display()
+                ),
+            }));
+        }
+    }
+    Ok(())
 }
 
 /// `1920x1080, 1000001 spheres (1 in scene.toml, 1000000 in field.ply), 3 lights, 64 frames`.
@@ -67,5 +92,11 @@ fn contents(loaded: &Loaded) -> String {
         count(scene.lights.len(), "light"),
         count(loaded.animation.frames() as usize, "frame")
     );
+    for file in loaded.animation.frame_files() {
+        text += &format!(
+            ", spheres per frame from {} (every frame's file exists)",
+            file.as_str()
+        );
+    }
     text
 }

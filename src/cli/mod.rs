@@ -69,17 +69,21 @@ pub fn built_in() -> Input {
         name: "<built-in raytracer-05>".to_owned(),
         stem: "raytracer-05".to_owned(),
         animation: Animation::still(scene::book::reflections()),
+        load: std::time::Duration::ZERO,
     }
 }
 
 /// A scene file, named by its path; its stem is the `{scene}` of output patterns.
 pub fn load_file(path: &Path) -> Result<Input, raypack::Error> {
+    let start = std::time::Instant::now();
+    let animation = scene::load_animation(path)?;
     Ok(Input {
         name: path.display().to_string(),
         stem: path
             .file_stem()
             .map_or_else(String::new, |stem| stem.to_string_lossy().into_owned()),
-        animation: scene::load_animation(path)?,
+        animation,
+        load: start.elapsed(),
     })
 }
 

@@ -10,7 +10,9 @@ use std::time::Instant;
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use raypack::batch::{self, FrameSpec, Input, Job, OutputPattern, Rendered, Shard, ShardSpec};
+use raypack::batch::{
+    self, Event, FrameSpec, Input, Job, OutputPattern, Rendered, Shard, ShardSpec, StageTimes,
+};
 use raypack::film;
 use raypack::render::{self, Accel, Aov, Backend, RenderStats};
 use raypack::scene::Scene;
@@ -266,6 +268,11 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
             failures.unwrap_or_else(|poisoned| poisoned.into_inner()),
         )
     })?;
+    // A frame that could not be read is a bad scene (exit 3); a failed write is I/O (exit 1).
+    let (code, what) = match summary.invalid {
+        0 => (1, "could not be written"),
+        _ => (3, "could not be rendered or written"),
+    };
     if !single {
         let mut line = format!(
             "raypack: {} of {} images in {:.3} s ({:.1} images/s, {:.1} Mrays/s) on {}",
@@ -283,6 +290,9 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
         }
         if args.skip_existing {
             line.push_str(&format!("; {} skipped, already written", skipped.len()));
+        }
+        if summary.finished + summary.failed > 0 {
+            line.push_str(&format!("; time: {}", stage_shares(&summary.times)));
         }
         note(&line);
     }
@@ -312,16 +322,16 @@ pub fn run(args: RenderArgs) -> Result<(), Failure> {
             ),
         });
     }
-    match failures.len() {
-        0 => Ok(()),
-        1 if single => Err(anyhow::anyhow!("{}", failures[0]).into()),
-        failed => Err(anyhow::anyhow!(
-            "{} could not be written:\n  {}",
+    let error = match failures.len() {
+        0 => return Ok(()),
+        1 if single => anyhow::anyhow!("{}", failures[0]),
+        failed => anyhow::anyhow!(
+            "{} {what}:\n  {}",
             count(failed, "image"),
             failures.join("\n  ")
-        )
-        .into()),
-    }
+        ),
+    };
+    Err(Failure { code, error })
 }
 
 /// Progress and figures of a run, from whichever worker finishes an image: the one-line
@@ -371,32 +381,26 @@ impl<'a> Reporter<'a> {
         }
     }
 
-    fn report(&self, rendered: Rendered<'_>) {
+    fn report(&self, event: Event<'_>) {
+        let rendered = match event {
+            Event::Rendered(rendered) => rendered,
+            Event::Invalid { job, error } => {
+                return self.fail(job, &error);
+            }
+        };
         let Rendered {
             job,
             scene,
             stats,
+            times,
             written,
         } = rendered;
         if let Err(error) = written {
-            let message = format!("{error}");
-            if let Some(events) = self.events {
-                let mut fields = serde_json::Map::new();
-                fields.insert("error".to_owned(), message.clone().into());
-                events.print(job, "failed", fields);
-            }
-            // A single image's failure is the command's own error, printed once by main.
-            if !self.single {
-                self.println(&format!("raypack: {message}"));
-            }
-            self.failures
-                .lock()
-                .unwrap_or_else(|poisoned| poisoned.into_inner())
-                .push(message);
-            return;
+            return self.fail(job, &error);
         }
         if let Some(events) = self.events {
-            let figures = figures_json(scene, self.backend, self.threads, &stats);
+            let mut figures = figures_json(scene, self.backend, self.threads, &stats);
+            figures.extend(times_json(&times));
             events.print(job, "rendered", figures);
         }
         let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -415,6 +419,24 @@ impl<'a> Reporter<'a> {
             let eta = elapsed / done as f64 * (self.total - done) as f64;
             eprintln!("[{done}/{}] {summary}; ETA {eta:.0} s", self.total);
         }
+    }
+
+    /// An image that was not written: its record, its message, and the run's failure.
+    fn fail(&self, job: &Job, error: &raypack::Error) {
+        let message = format!("{error}");
+        if let Some(events) = self.events {
+            let mut fields = serde_json::Map::new();
+            fields.insert("error".to_owned(), message.clone().into());
+            events.print(job, "failed", fields);
+        }
+        // A single image's failure is the command's own error, printed once by main.
+        if !self.single {
+            self.println(&format!("raypack: {message}"));
+        }
+        self.failures
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+            .push(message);
     }
 
     fn println(&self, line: &str) {
@@ -529,6 +551,42 @@ fn figures_json(
     .into_iter()
     .map(|(key, value)| (key.to_owned(), value))
     .collect()
+}
+
+/// The stage times of an image, for its event record (`build_seconds` and `seconds` are among
+/// its figures).
+fn times_json(times: &StageTimes) -> serde_json::Map<String, serde_json::Value> {
+    [
+        ("load_seconds", times.load),
+        ("write_seconds", times.write),
+        ("total_seconds", times.total),
+    ]
+    .into_iter()
+    .map(|(key, time)| (key.to_owned(), serde_json::json!(time.as_secs_f64())))
+    .collect()
+}
+
+/// Where a batch's time went: `load 2% (0.10 s), build 1%, trace 90%, write 5%, other 2%`.
+fn stage_shares(times: &StageTimes) -> String {
+    let total = times.total.as_secs_f64().max(1e-9);
+    let stages = [
+        ("load", times.load),
+        ("build", times.build),
+        ("trace", times.trace),
+        ("write", times.write),
+    ];
+    let other = times
+        .total
+        .saturating_sub(stages.iter().map(|(_, time)| *time).sum());
+    let shares: Vec<String> = stages
+        .into_iter()
+        .chain([("other", other)])
+        .map(|(name, time)| {
+            let seconds = time.as_secs_f64();
+            format!("{name} {:.0}% ({seconds:.3} s)", 100.0 * seconds / total)
+        })
+        .collect();
+    shares.join(", ")
 }
 
 /// `time` as RFC 3339 in UTC with milliseconds, `2026-12-16T04:10:00.123Z`.

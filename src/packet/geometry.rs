@@ -18,22 +18,19 @@ use super::ray::{HitN, RayN, NO_SPHERE};
 use super::soa::SpheresN;
 use crate::accel::{Bvh, Node, MAX_DEPTH};
 use crate::scalar::geometry::ROBUST_EXIT;
-use crate::scene::Scene;
 
 /// The spheres of a scene, in the packet layout, and a tree over them.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Copy)]
 pub struct GeometryN<'a> {
-    pub spheres: SpheresN,
+    pub spheres: &'a SpheresN,
     bvh: &'a Bvh,
 }
 
 impl<'a> GeometryN<'a> {
-    /// `bvh` must be a tree over `scene`'s spheres ([`Bvh::linear`] for the plain loop).
-    pub fn new(scene: &Scene, bvh: &'a Bvh) -> GeometryN<'a> {
-        GeometryN {
-            spheres: SpheresN::new(scene, &bvh.order),
-            bvh,
-        }
+    /// `bvh` must be a tree over the spheres ([`Bvh::linear`] for the plain loop), and
+    /// `spheres` laid out in its order (`SpheresN::new(scene, &bvh.order)`).
+    pub fn new(spheres: &'a SpheresN, bvh: &'a Bvh) -> GeometryN<'a> {
+        GeometryN { spheres, bvh }
     }
 
     /// ClosestIntersection for each active lane: the nearest sphere within `(t_min, t_max)`,

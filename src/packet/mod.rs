@@ -23,4 +23,5 @@ pub mod trace;
 pub use geometry::GeometryN;
 pub use lanes::{instruction_set, native_width};
 pub use ray::{HitN, ObserverN, RayN, NO_SPHERE};
+pub use soa::SpheresN;
 pub use trace::{trace_ray_n, FrameN, PacketBackend};

@@ -9,6 +9,7 @@
 //! structure-of-arrays lanes ([`MaterialN`]).
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 use super::lanes::{gather_records, F32xN, F64x8, Vec3xN, F64_PARTS, LANES};
 use crate::scene::{Scene, Sphere};
@@ -74,28 +75,64 @@ fn material_record(sphere: &Sphere) -> [f32; 8] {
     [c.x, c.y, c.z, k.x, k.y, k.z, specular, sphere.reflective]
 }
 
+impl SphereConstants {
+    /// The constants of `sphere`, number `id` of the scene, for a camera at `camera`.
+    fn of(sphere: &Sphere, id: u32, camera: Vec3) -> SphereConstants {
+        SphereConstants {
+            center: sphere.center,
+            id,
+            radius: sphere.radius,
+            radius_squared: sphere.radius * sphere.radius,
+            camera_offset: camera_offset(camera, sphere.center, sphere.radius),
+        }
+    }
+}
+
+/// The offset of a primary ray from `camera` (`offset_c_n` in one lane).
+fn camera_offset(camera: Vec3, center: Vec3, radius: f32) -> f32 {
+    offset_c_n(Vec3xN::splat(camera), center, radius).to_array()[0]
+}
+
 impl SpheresN {
     /// The spheres of `scene`, their intersection constants in the order `order` lists them
     /// (a tree's leaf order, `Bvh::order`).
     pub fn new(scene: &Scene, order: &[u32]) -> SpheresN {
-        let camera = Vec3xN::splat(scene.camera.position);
-        let constants = order
-            .iter()
-            .map(|&id| {
-                let sphere = &scene.spheres[id as usize];
-                SphereConstants {
-                    center: sphere.center,
-                    id,
-                    radius: sphere.radius,
-                    radius_squared: sphere.radius * sphere.radius,
-                    camera_offset: offset_c_n(camera, sphere.center, sphere.radius).to_array()[0],
-                }
-            })
-            .collect();
-        SpheresN {
-            constants,
-            materials: scene.spheres.iter().map(material_record).collect(),
-        }
+        let mut spheres = SpheresN {
+            constants: Vec::new(),
+            materials: Vec::new(),
+        };
+        spheres.lay_out(scene, order);
+        spheres
+    }
+
+    /// Lays out `scene` in `order` again, in place: what [`SpheresN::new`] gives, in the memory
+    /// this layout already has (in parallel on the current rayon pool).
+    pub fn lay_out(&mut self, scene: &Scene, order: &[u32]) {
+        let camera = scene.camera.position;
+        let spheres = &scene.spheres;
+        order
+            .par_iter()
+            .map(|&id| SphereConstants::of(&spheres[id as usize], id, camera))
+            .collect_into_vec(&mut self.constants);
+        spheres
+            .par_iter()
+            .map(material_record)
+            .collect_into_vec(&mut self.materials);
+    }
+
+    /// The primary rays' offsets for a camera moved to `camera`, the rest kept.
+    pub fn move_camera(&mut self, camera: Vec3) {
+        self.constants.par_iter_mut().for_each(|constants| {
+            constants.camera_offset = camera_offset(camera, constants.center, constants.radius);
+        });
+    }
+
+    /// The records of sphere `id`, at `slot` of the tree's order, from its new value `sphere`,
+    /// for a camera at `camera`.
+    pub fn set_sphere(&mut self, slot: usize, id: u32, sphere: &Sphere, camera: Vec3) {
+        debug_assert_eq!(self.constants[slot].id, id);
+        self.constants[slot] = SphereConstants::of(sphere, id, camera);
+        self.materials[id as usize] = material_record(sphere);
     }
 
     pub fn len(&self) -> usize {

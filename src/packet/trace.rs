@@ -11,13 +11,13 @@ use super::geometry::GeometryN;
 use super::lanes::{F32xN, MaskN, U32xN, Vec3xN, LANES};
 use super::ray::{ObserverN, RayN, NO_SPHERE};
 use super::shade::{compute_lighting_n, reflect_ray_n};
-use super::soa::MaterialN;
+use super::soa::{MaterialN, SpheresN};
 use crate::accel::Bvh;
 use crate::scalar::{Directions, RayKind};
 use crate::scene::{Camera, Light, RenderSettings, Scene};
 
 /// What tracing a frame needs: the geometry, the lights and the render settings.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Copy)]
 pub struct FrameN<'a> {
     pub geometry: GeometryN<'a>,
     pub lights: &'a [Light],
@@ -25,10 +25,11 @@ pub struct FrameN<'a> {
 }
 
 impl<'a> FrameN<'a> {
-    /// `scene` traced through `bvh`, a tree over its spheres.
-    pub fn new(scene: &'a Scene, bvh: &'a Bvh) -> FrameN<'a> {
+    /// `scene` traced through `bvh`, a tree over its spheres, which `spheres` lays out in the
+    /// tree's order.
+    pub fn new(scene: &'a Scene, spheres: &'a SpheresN, bvh: &'a Bvh) -> FrameN<'a> {
         FrameN {
-            geometry: GeometryN::new(scene, bvh),
+            geometry: GeometryN::new(spheres, bvh),
             lights: &scene.lights,
             settings: &scene.render,
         }
@@ -202,10 +203,11 @@ pub struct PacketBackend<'a> {
 }
 
 impl<'a> PacketBackend<'a> {
-    /// The backend for `scene`, tracing through `bvh`, a tree over its spheres.
-    pub fn new(scene: &'a Scene, bvh: &'a Bvh) -> Self {
+    /// The backend for `scene`, tracing through `bvh`, a tree over its spheres, which
+    /// `spheres` lays out in the tree's order.
+    pub fn new(scene: &'a Scene, spheres: &'a SpheresN, bvh: &'a Bvh) -> Self {
         PacketBackend {
-            frame: FrameN::new(scene, bvh),
+            frame: FrameN::new(scene, spheres, bvh),
             camera: &scene.camera,
         }
     }

@@ -16,14 +16,16 @@ use crate::accel::{BuildOptions, Bvh};
 use crate::film::Framebuffer;
 use crate::packet::lanes::LANES;
 use crate::packet::trace::ScratchN;
-use crate::packet::PacketBackend;
+use crate::packet::{PacketBackend, SpheresN};
 use crate::scalar::{Directions, ScalarBackend};
 use crate::scene::Scene;
 
 pub mod aov;
+pub mod prepared;
 pub(crate) mod samples;
 
 pub use aov::{Aov, AovPixel, AovSet, Aovs};
+pub use prepared::{Prepared, UpdateTimes};
 pub(crate) use samples::PrimaryRays;
 
 pub use crate::scalar::RayCounts;
@@ -221,14 +223,29 @@ pub fn render(scene: &Scene, options: &RenderOptions) -> crate::Result<Rendered>
 }
 
 fn render_validated(scene: &Scene, options: &RenderOptions) -> crate::Result<Rendered> {
-    let (bvh, accel) = build(scene, options.accel);
+    let (bvh, mut accel) = build(scene, options.accel);
+    let start = Instant::now();
+    let packet = (options.backend == Backend::Packet).then(|| SpheresN::new(scene, &bvh.order));
+    accel.build += start.elapsed();
+    Ok(trace_frame(scene, &bvh, packet.as_ref(), accel, options))
+}
+
+/// Traces `scene` through `bvh` as `options` say (the backend is the packet one when `packet`,
+/// `scene`'s spheres in `bvh`'s order, is given), with `accel` for what building it took.
+fn trace_frame(
+    scene: &Scene,
+    bvh: &Bvh,
+    packet: Option<&SpheresN>,
+    accel: AccelStats,
+    options: &RenderOptions,
+) -> Rendered {
     let primary = PrimaryRays::new(scene, options.frame);
     let start = Instant::now();
-    let (framebuffer, mut rays) = match options.backend {
-        Backend::Scalar => drive(scene, &primary, &ScalarBackend::new(scene, &bvh)),
-        Backend::Packet => drive(scene, &primary, &PacketBackend::new(scene, &bvh)),
+    let (framebuffer, mut rays) = match packet {
+        None => drive(scene, &primary, &ScalarBackend::new(scene, bvh)),
+        Some(spheres) => drive(scene, &primary, &PacketBackend::new(scene, spheres, bvh)),
     };
-    let (aovs, aov_rays) = aov::trace(scene, &bvh, &primary, options.aovs);
+    let (aovs, aov_rays) = aov::trace(scene, bvh, &primary, options.aovs);
     rays = rays + aov_rays;
     let stats = RenderStats {
         rays,
@@ -236,11 +253,11 @@ fn render_validated(scene: &Scene, options: &RenderOptions) -> crate::Result<Ren
         elapsed: start.elapsed(),
         accel,
     };
-    Ok(Rendered {
+    Rendered {
         framebuffer,
         aovs,
         stats,
-    })
+    }
 }
 
 /// A backend as the driver sees it: colours for the primary rays it is given.

@@ -6,10 +6,16 @@
 //! and after the last, and exactly the keyframe's value on its frame. [`Animation::scene_at`]
 //! yields a plain `Scene`, so the backends never know about animation, and a frame depends only
 //! on its global index: any subset of frames renders exactly what a full run renders.
+//!
+//! Sphere files whose path holds `{frame}` ([`FramePath`]) give each frame spheres of its own;
+//! [`Animation::frame_spheres`] reads them, so only that step of a frame does I/O.
+
+use std::path::{Path, PathBuf};
 
 use glam::{Mat3, Quat, Vec3};
 
-use super::{Camera, Scene};
+use super::{ply, Camera, Scene, Sphere};
+use crate::error::SceneError;
 
 /// The most frames an animation may have. It bounds what a scene file can make the renderer
 /// plan and check (every frame's camera is validated when the file is loaded).
@@ -103,6 +109,16 @@ pub struct SphereTracks {
     pub reflective: Track<f32>,
 }
 
+impl SphereTracks {
+    /// Sets what these tracks key of `sphere` to its value at `frame`.
+    fn apply(&self, sphere: &mut Sphere, frame: u32) {
+        sphere.center = self.center.at(frame).unwrap_or(sphere.center);
+        sphere.radius = self.radius.at(frame).unwrap_or(sphere.radius);
+        sphere.color = self.color.at(frame).unwrap_or(sphere.color);
+        sphere.reflective = self.reflective.at(frame).unwrap_or(sphere.reflective);
+    }
+}
+
 /// A scene and how it changes from frame to frame. A still scene is an animation of one frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Animation {
@@ -113,6 +129,91 @@ pub struct Animation {
     /// The tracks of the spheres that move, with their indices in `scene`, ascending. The
     /// others (most of a big scene, every sphere from a sphere file) cost nothing here.
     spheres: Vec<(usize, SphereTracks)>,
+    /// The sphere files named per frame, in the order listed: frame `k`'s spheres follow the
+    /// scene's own, file by file.
+    frame_files: Vec<FramePath>,
+}
+
+/// The path of a sphere file that changes from frame to frame: `sim/step_{frame:04}.ply`.
+///
+/// `{frame}` is the frame number, `{frame:0N}` the same zero-padded to N digits (1 to 9), as in
+/// output patterns; the rest of the path is literal.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FramePath {
+    /// The path as written, joined to the scene file's folder: how messages name the files.
+    text: String,
+    parts: Vec<FramePart>,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum FramePart {
+    Text(String),
+    /// The frame number, zero-padded to this many digits (0 = no padding).
+    Frame(usize),
+}
+
+impl FramePath {
+    /// The per-frame path `path` in `folder` (which is taken as written), or `None` when `path`
+    /// names no frame (one file for every frame). Refuses a `{frame...}` placeholder other than
+    /// `{frame}` and `{frame:01}` to `{frame:09}`.
+    pub fn parse(folder: &Path, path: &str) -> Result<Option<FramePath>, String> {
+        let prefix = folder.join("").display().to_string();
+        let mut parts = vec![FramePart::Text(prefix.clone())];
+        let mut rest = path;
+        while let Some(start) = rest.find("{frame") {
+            let (text, tail) = rest.split_at(start);
+            let end = tail.find('}').map_or(tail.len(), |end| end + 1);
+            let placeholder = &tail[..end];
+            let width = match placeholder
+                .strip_prefix("{frame")
+                .and_then(|p| p.strip_suffix('}'))
+            {
+                Some("") => 0,
+                Some(spec) => match spec.as_bytes() {
+                    [b':', b'0', digit @ b'1'..=b'9'] => usize::from(digit - b'0'),
+                    _ => return Err(bad_placeholder(placeholder)),
+                },
+                None => return Err(bad_placeholder(placeholder)),
+            };
+            if !text.is_empty() {
+                parts.push(FramePart::Text(text.to_owned()));
+            }
+            parts.push(FramePart::Frame(width));
+            rest = &tail[end..];
+        }
+        if parts.len() == 1 {
+            return Ok(None);
+        }
+        parts.push(FramePart::Text(rest.to_owned()));
+        parts.retain(|part| *part != FramePart::Text(String::new()));
+        Ok(Some(FramePath {
+            text: prefix + path,
+            parts,
+        }))
+    }
+
+    /// The path as written, with its placeholder.
+    pub fn as_str(&self) -> &str {
+        &self.text
+    }
+
+    /// The file of `frame`.
+    pub fn path(&self, frame: u32) -> PathBuf {
+        let mut path = String::with_capacity(self.text.len() + 8);
+        for part in &self.parts {
+            match part {
+                FramePart::Text(text) => path.push_str(text),
+                FramePart::Frame(width) => path.push_str(&format!("{frame:0width$}")),
+            }
+        }
+        PathBuf::from(path)
+    }
+}
+
+fn bad_placeholder(placeholder: &str) -> String {
+    format!(
+        "{placeholder} is not a frame placeholder; use {{frame}} or {{frame:04}} (1 to 9 digits)"
+    )
 }
 
 impl Animation {
@@ -124,6 +225,7 @@ impl Animation {
             camera_position: Track::default(),
             aim: Aim::Fixed,
             spheres: Vec::new(),
+            frame_files: Vec::new(),
         }
     }
 
@@ -146,7 +248,80 @@ impl Animation {
             camera_position,
             aim,
             spheres,
+            frame_files: Vec::new(),
         }
+    }
+
+    /// The animation with spheres read for each frame from `files` (see [`FramePath`]).
+    pub fn with_frame_files(self, frame_files: Vec<FramePath>) -> Animation {
+        Animation {
+            frame_files,
+            ..self
+        }
+    }
+
+    /// The sphere files named per frame.
+    pub fn frame_files(&self) -> &[FramePath] {
+        &self.frame_files
+    }
+
+    /// The indices of the spheres that keyframes move (or recolour), ascending.
+    pub fn moving_spheres(&self) -> impl ExactSizeIterator<Item = usize> + '_ {
+        self.spheres.iter().map(|&(index, _)| index)
+    }
+
+    /// The corners of a box that holds the camera position and every keyframed sphere at every
+    /// frame, up to the rounding of interpolation: linear tracks stay inside the hull of their
+    /// keys (and the scene's values, which they hold before their first key).
+    pub fn keyed_bounds(&self) -> (Vec3, Vec3) {
+        let mut low = self.scene.camera.position;
+        let mut high = low;
+        let mut grow = |point: Vec3, reach: f32| {
+            low = low.min(point - reach);
+            high = high.max(point + reach);
+        };
+        for (_, position) in &self.camera_position.keys {
+            grow(*position, 0.0);
+        }
+        for (index, tracks) in &self.spheres {
+            let sphere = &self.scene.spheres[*index];
+            let radius = tracks
+                .radius
+                .keys
+                .iter()
+                .fold(sphere.radius, |most, &(_, radius)| most.max(radius));
+            grow(sphere.center, radius);
+            for (_, center) in &tracks.center.keys {
+                grow(*center, radius);
+            }
+        }
+        (low, high)
+    }
+
+    /// Sphere `index` of the scene as it stands at `frame`.
+    pub fn sphere_at(&self, index: usize, frame: u32) -> Sphere {
+        let mut sphere = self.scene.spheres[index];
+        if let Ok(at) = self.spheres.binary_search_by_key(&index, |&(i, _)| i) {
+            self.spheres[at].1.apply(&mut sphere, frame);
+        }
+        sphere
+    }
+
+    /// Appends frame `frame`'s spheres from its sphere files to `spheres`, file by file. A file
+    /// that is missing, not PLY, truncated or holds a bad value is refused, named.
+    pub fn frame_spheres(&self, frame: u32, spheres: &mut Vec<Sphere>) -> Result<(), SceneError> {
+        for file in &self.frame_files {
+            let path = file.path(frame);
+            ply::read_spheres(&path, &path.display().to_string(), spheres)?;
+        }
+        Ok(())
+    }
+
+    /// The whole scene of `frame`: [`Animation::scene_at`] with the frame's sphere files read.
+    pub fn load_frame(&self, frame: u32) -> Result<Scene, SceneError> {
+        let mut scene = self.scene_at(frame);
+        self.frame_spheres(frame, &mut scene.spheres)?;
+        Ok(scene)
     }
 
     /// The scene as the file states it, before any keyframe applies (image size, lights, ...).
@@ -206,11 +381,7 @@ impl Animation {
             scene.camera = camera;
         }
         for (index, tracks) in &self.spheres {
-            let sphere = &mut scene.spheres[*index];
-            sphere.center = tracks.center.at(frame).unwrap_or(sphere.center);
-            sphere.radius = tracks.radius.at(frame).unwrap_or(sphere.radius);
-            sphere.color = tracks.color.at(frame).unwrap_or(sphere.color);
-            sphere.reflective = tracks.reflective.at(frame).unwrap_or(sphere.reflective);
+            tracks.apply(&mut scene.spheres[*index], frame);
         }
         scene
     }

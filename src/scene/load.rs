@@ -24,7 +24,7 @@ use serde::Deserialize;
 use serde_path_to_error::Segment;
 use toml::Spanned;
 
-use super::animation::{look_at, Aim, Animation, SphereTracks, Track, MAX_FRAMES};
+use super::animation::{look_at, Aim, Animation, FramePath, SphereTracks, Track, MAX_FRAMES};
 use super::ply;
 use super::{
     check_depth, check_samples, check_size, Camera, Light, RenderSettings, Scene, Sphere,
@@ -46,6 +46,14 @@ pub struct Loaded {
     pub sources: Vec<SphereSource>,
 }
 
+/// What a `[[sphere_files]]` table names.
+enum SphereFile {
+    /// A file read once, its spheres part of every frame.
+    Static(SphereSource),
+    /// One file per frame, read as each frame is rendered.
+    PerFrame(FramePath),
+}
+
 /// How many of a scene's spheres one file holds.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SphereSource {
@@ -54,10 +62,15 @@ pub struct SphereSource {
     pub spheres: usize,
 }
 
-/// Reads and validates a scene file; an animated one gives its frame 0. Every problem becomes a
+/// Reads and validates a scene file; an animated one gives its frame 0 (with frame 0's sphere
+/// files, for paths with `{frame}`). Every problem becomes a
 /// [`SceneError`] naming the file (and line, column and key where they apply).
 pub fn load_scene(path: &Path) -> Result<Scene, Error> {
-    load_animation(path).map(|animation| animation.into_scene_at(0))
+    let animation = load_animation(path)?;
+    if animation.frame_files().is_empty() {
+        return Ok(animation.into_scene_at(0));
+    }
+    Ok(animation.load_frame(0)?)
 }
 
 /// Reads and validates a scene file with its `[animation]`, if any (a still scene is an
@@ -100,7 +113,11 @@ pub fn load(path: &Path) -> Result<Loaded, Error> {
 ///
 /// Defaults are those of SCENES.md; a light without `intensity` has intensity 1.
 pub fn parse_scene(source: &str, file: &str) -> Result<Scene, SceneError> {
-    parse_animation(source, file).map(|animation| animation.into_scene_at(0))
+    let animation = parse_animation(source, file)?;
+    if animation.frame_files().is_empty() {
+        return Ok(animation.into_scene_at(0));
+    }
+    animation.load_frame(0)
 }
 
 /// Parses and validates scene text with its `[animation]`, if any.
@@ -777,8 +794,13 @@ impl Checker<'_> {
             file: self.file.to_owned(),
             spheres: spheres.len(),
         }];
+        let mut frame_files = Vec::new();
+        let animated = sections.animation.is_some();
         for (index, table) in sections.sphere_files.iter().enumerate() {
-            sources.push(self.sphere_file(table, index, &mut spheres)?);
+            match self.sphere_file(table, index, animated, &mut spheres)? {
+                SphereFile::Static(source) => sources.push(source),
+                SphereFile::PerFrame(path) => frame_files.push(path),
+            }
         }
         let scene = Scene {
             render,
@@ -790,16 +812,21 @@ impl Checker<'_> {
             None => Animation::still(scene),
             Some(table) => self.animation(scene, &sections.camera, &names, table)?,
         };
-        Ok(Loaded { animation, sources })
+        Ok(Loaded {
+            animation: animation.with_frame_files(frame_files),
+            sources,
+        })
     }
 
-    /// Appends the spheres of `[[sphere_files]]` table `index` to `spheres`.
+    /// Appends the spheres of `[[sphere_files]]` table `index` to `spheres`, or, for a path
+    /// with `{frame}` in an `animated` scene, gives the path for the frames to read.
     fn sphere_file(
         &self,
         table: &Spanned<Table<SphereFileTable>>,
         index: usize,
+        animated: bool,
         spheres: &mut Vec<Sphere>,
-    ) -> Result<SphereSource, SceneError> {
+    ) -> Result<SphereFile, SceneError> {
         let key = format!("sphere_files[{index}]");
         let what = "a PLY file, relative to this scene file";
         let value = self.required(&table.get_ref().0.path, table.span(), &key, "path", what)?;
@@ -808,6 +835,15 @@ impl Checker<'_> {
             Value::String(path) if !path.is_empty() => path,
             _ => return Err(self.invalid(value, &key, "must be a non-empty string (a file path)")),
         };
+        match FramePath::parse(self.base, relative) {
+            Err(message) => return Err(self.at(value, &key, &message)),
+            Ok(Some(_)) if !animated => {
+                let message = "names one file per frame ({frame}), which needs [animation] frames";
+                return Err(self.at(value, &key, message));
+            }
+            Ok(Some(path)) => return Ok(SphereFile::PerFrame(path)),
+            Ok(None) => {}
+        }
         let path = self.base.join(relative);
         let file = path.display().to_string();
         // A file that is not there is this scene file's mistake: say where it is named.
@@ -823,10 +859,10 @@ impl Checker<'_> {
             }
         }
         let count = ply::read_spheres(&path, &file, spheres)?;
-        Ok(SphereSource {
+        Ok(SphereFile::Static(SphereSource {
             file,
             spheres: count,
-        })
+        }))
     }
 
     fn render(&self, table: RenderTable) -> Result<RenderSettings, SceneError> {

@@ -13,7 +13,7 @@ pub mod random;
 mod validate;
 pub mod write;
 
-pub use animation::{Animation, MAX_FRAMES};
+pub use animation::{Animation, FramePath, MAX_FRAMES};
 pub use camera::{Camera, Viewport};
 pub use load::{
     load, load_animation, load_scene, parse_animation, parse_scene, Loaded, SphereSource,

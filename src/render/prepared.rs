@@ -1,0 +1,263 @@
+//! What a batch keeps of a scene from frame to frame, so that a frame costs its tracing.
+//!
+//! A [`Prepared`] holds one animation's current frame: its plain [`Scene`], the tree over its
+//! spheres and their packet layout. [`Prepared::update`] moves it to another frame doing only
+//! what that frame changes:
+//!
+//! * a camera that moves rewrites the primary rays' per-sphere offsets, nothing else: the tree
+//!   is padded for rays from anywhere in the box of every camera position and sphere of the
+//!   animation (see `accel`), so it serves every frame without a rebuild;
+//! * keyframed spheres are rewritten in place, with their leaves' boxes and those above them;
+//! * spheres from per-frame sphere files are read into the memory the last frame's used. The
+//!   tree is refitted when their number is the same as the last frame's, rebuilt when it is not,
+//!   or when refits have let its SAH cost grow past [`REFIT_COST_GROWTH`] times that of a build.
+//!
+//! Nothing is validated per frame: the loader has checked every keyframe, interpolation stays
+//! between valid keys, and the PLY reader checks what it reads. The image never depends on the
+//! tree (see `accel`), so a frame renders the same bytes however it was reached.
+
+use std::time::{Duration, Instant};
+
+use super::{trace_frame, Accel, AccelStats, Backend, RenderOptions, Rendered};
+use crate::accel::{ray_origin_bounds, Aabb, BuildOptions, Bvh, Placement};
+use crate::error::SceneError;
+use crate::packet::SpheresN;
+use crate::scene::{Animation, RenderOverrides, Scene};
+
+/// How far refits may let a tree's SAH cost grow, relative to its cost when built, before the
+/// next frame rebuilds it instead (measured on per-frame sphere files of drifting spheres: see
+/// the README, "Frames at scale").
+pub const REFIT_COST_GROWTH: f32 = 1.3;
+
+/// One animation as a batch renders it, frame after frame.
+pub struct Prepared<'a> {
+    animation: &'a Animation,
+    accel: Accel,
+    backend: Backend,
+    /// The frame [`Prepared::scene`] holds; `None` before the first, or after a frame that
+    /// could not be read.
+    frame: Option<u32>,
+    scene: Scene,
+    /// How many of the scene's spheres are the same on every frame but for keyframes: those
+    /// of the scene file and its static sphere files. Per-frame files' spheres follow them.
+    fixed_spheres: usize,
+    /// The box of every ray origin on every frame, but for per-frame files' spheres.
+    keyed_origins: Aabb,
+    tree: Option<Tree>,
+    /// The spheres of the current frame that keyframes changed (scratch).
+    moved: Vec<u32>,
+}
+
+/// The tree over a frame's spheres, and what keeps it up to date.
+struct Tree {
+    bvh: Bvh,
+    /// [`Accel::Bvh`] or [`Accel::None`].
+    accel: Accel,
+    /// The box of ray origins the boxes are padded for.
+    origins: Aabb,
+    /// The SAH cost as built.
+    built_cost: f32,
+    /// Where the keyframed spheres lie, for refits of their leaves.
+    placement: Option<Placement>,
+    /// The packet layout, when the packet backend traces.
+    packet: Option<SpheresN>,
+    /// Each keyframed sphere and its position in [`Bvh::order`], by ascending sphere.
+    slots: Vec<(u32, u32)>,
+}
+
+/// What a frame's update cost, by stage.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct UpdateTimes {
+    /// Reading the frame's sphere files.
+    pub load: Duration,
+    /// Bringing the tree and the packet layout to the frame: building, refitting, rewriting.
+    pub build: Duration,
+}
+
+impl<'a> Prepared<'a> {
+    /// `animation` with the command line's `overrides`, to be traced through `accel` by
+    /// `backend`. Nothing is read or built before [`Prepared::update`].
+    pub fn new(
+        animation: &'a Animation,
+        overrides: RenderOverrides,
+        accel: Accel,
+        backend: Backend,
+    ) -> Prepared<'a> {
+        let scene = animation.scene().clone().with_overrides(&overrides);
+        let (low, high) = animation.keyed_bounds();
+        let keyed_origins = ray_origin_bounds(&scene.spheres, scene.camera.position).union(Aabb {
+            min: low,
+            max: high,
+        });
+        Prepared {
+            animation,
+            accel,
+            backend,
+            frame: None,
+            fixed_spheres: scene.spheres.len(),
+            scene,
+            keyed_origins,
+            tree: None,
+            moved: Vec::new(),
+        }
+    }
+
+    /// The scene of the current frame.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Brings the scene, the tree and the layout to `frame`. On an error (a per-frame sphere
+    /// file missing or bad) nothing of the frame can be traced; the next update starts afresh.
+    pub fn update(&mut self, frame: u32) -> Result<UpdateTimes, SceneError> {
+        let start = Instant::now();
+        let first = self.frame.is_none();
+        self.frame = None;
+        let animation = self.animation;
+        self.moved.clear();
+        for index in animation.moving_spheres() {
+            let sphere = animation.sphere_at(index, frame);
+            if first || sphere != self.scene.spheres[index] {
+                self.scene.spheres[index] = sphere;
+                self.moved.push(index as u32);
+            }
+        }
+        let per_frame = !animation.frame_files().is_empty();
+        if per_frame {
+            self.scene.spheres.truncate(self.fixed_spheres);
+            animation.frame_spheres(frame, &mut self.scene.spheres)?;
+        }
+        let loaded = start.elapsed();
+
+        // Checked for every frame by the loader; a hand-built degenerate aim keeps the scene's.
+        let camera = animation
+            .camera_at(frame)
+            .unwrap_or(animation.scene().camera);
+        let camera_moved = camera.position != self.scene.camera.position;
+        self.scene.camera = camera;
+        let origins = if per_frame {
+            let frame_spheres = &self.scene.spheres[self.fixed_spheres..];
+            self.keyed_origins
+                .union(ray_origin_bounds(frame_spheres, camera.position))
+        } else {
+            self.keyed_origins.union(Aabb::point(camera.position))
+        };
+        let accel = self.accel.resolve(self.scene.spheres.len());
+        let rebuild = match &self.tree {
+            None => true,
+            Some(tree) => tree.accel != accel || tree.bvh.order.len() != self.scene.spheres.len(),
+        };
+        if rebuild {
+            self.tree = Some(self.build(accel, origins));
+        } else if let Some(tree) = &mut self.tree {
+            let refitted = tree.update(&self.scene, &self.moved, per_frame, camera_moved, origins);
+            if refitted && tree.bvh.sah_cost() > REFIT_COST_GROWTH * tree.built_cost {
+                let origins = tree.origins;
+                self.tree = Some(self.build(accel, origins));
+            }
+        }
+        self.frame = Some(frame);
+        Ok(UpdateTimes {
+            load: loaded,
+            build: start.elapsed() - loaded,
+        })
+    }
+
+    /// A new tree over the current spheres, for rays from `origins`, with its layout.
+    fn build(&self, accel: Accel, origins: Aabb) -> Tree {
+        let spheres = &self.scene.spheres;
+        let bvh = match accel {
+            Accel::Bvh => Bvh::build_for(spheres, &origins, &BuildOptions::default()),
+            _ => Bvh::linear(spheres),
+        };
+        let moving = self.animation.moving_spheres();
+        let (placement, slots) = if accel == Accel::Bvh && moving.len() > 0 {
+            let mut slot_of = vec![0u32; bvh.order.len()];
+            for (slot, &id) in bvh.order.iter().enumerate() {
+                slot_of[id as usize] = slot as u32;
+            }
+            let slots = moving.map(|index| (index as u32, slot_of[index])).collect();
+            (Some(Placement::of(&bvh)), slots)
+        } else {
+            // The plain loop's order is the scene's.
+            let slots = moving.map(|index| (index as u32, index as u32)).collect();
+            (None, slots)
+        };
+        Tree {
+            built_cost: bvh.sah_cost(),
+            packet: (self.backend == Backend::Packet)
+                .then(|| SpheresN::new(&self.scene, &bvh.order)),
+            bvh,
+            accel,
+            origins,
+            placement,
+            slots,
+        }
+    }
+
+    /// Traces the current frame (see [`Prepared::update`]) as `options` say (their backend and
+    /// tree are this preparation's). `times` are the update's, reported as the tree's build.
+    ///
+    /// # Panics
+    /// Before the first successful update.
+    pub fn render(&self, times: &UpdateTimes, options: &RenderOptions) -> Rendered {
+        let tree = self
+            .tree
+            .as_ref()
+            .filter(|_| self.frame.is_some())
+            .expect("a frame was prepared");
+        let accel = AccelStats {
+            accel: tree.accel,
+            build: times.build,
+            nodes: tree.bvh.nodes.len(),
+            bytes: tree.bvh.bytes(),
+        };
+        trace_frame(&self.scene, &tree.bvh, tree.packet.as_ref(), accel, options)
+    }
+}
+
+impl Tree {
+    /// Brings the tree and the layout to `scene`, whose spheres are as many as the tree's:
+    /// `moved` changed by keyframes, every one past the fixed ones if `per_frame`, and rays
+    /// start anywhere in `origins`. Whether the tree was refitted.
+    fn update(
+        &mut self,
+        scene: &Scene,
+        moved: &[u32],
+        per_frame: bool,
+        camera_moved: bool,
+        origins: Aabb,
+    ) -> bool {
+        let spheres = &scene.spheres;
+        let grown = !self.origins.contains(&origins);
+        if grown {
+            self.origins = self.origins.union(origins);
+        }
+        let refit = self.accel == Accel::Bvh && (per_frame || grown || !moved.is_empty());
+        if refit {
+            match &self.placement {
+                Some(placement) if !per_frame && !grown => {
+                    self.bvh
+                        .refit_spheres(placement, spheres, moved, &self.origins);
+                }
+                _ => self.bvh.refit_for(spheres, &self.origins),
+            }
+        }
+        let camera = scene.camera.position;
+        if let Some(packet) = &mut self.packet {
+            if per_frame {
+                packet.lay_out(scene, &self.bvh.order);
+            } else {
+                if camera_moved {
+                    packet.move_camera(camera);
+                }
+                for &id in moved {
+                    let at = self.slots.partition_point(|&(keyed, _)| keyed < id);
+                    let slot = self.slots[at].1 as usize;
+                    packet.set_sphere(slot, id, &spheres[id as usize], camera);
+                }
+            }
+        }
+        refit
+    }
+}
