@@ -9,6 +9,8 @@
 //! only clamps), and an animation interpolating up to 255 may round to 255.00002, so here those
 //! only need to be finite.
 
+use std::fmt::{Debug, Display};
+
 use glam::{Mat3, Vec3};
 
 use super::{check_depth, check_samples, check_size, Light, RenderOverrides, Scene, MAX_SPHERES};
@@ -26,23 +28,33 @@ fn refuse(key: impl Into<String>, message: impl Into<String>) -> SceneError {
     }
 }
 
-/// `rule` must hold for `value`, or the error says so with what was found.
-fn check(
-    holds: bool,
-    key: &str,
-    rule: &str,
-    found: impl std::fmt::Debug,
-) -> Result<(), SceneError> {
+/// `rule` must hold for `value`, or the error says so with what was found. The key is
+/// formatted only then, so that checking millions of valid spheres allocates nothing.
+fn check(holds: bool, key: impl Display, rule: &str, found: impl Debug) -> Result<(), SceneError> {
     if holds {
         Ok(())
     } else {
-        Err(refuse(key, format!("{rule}, got {found:?}")))
+        Err(refuse(key.to_string(), format!("{rule}, got {found:?}")))
+    }
+}
+
+/// The key of a field of an item of a list, `spheres[2].radius`, as a message names it.
+#[derive(Clone, Copy)]
+struct ItemKey {
+    list: &'static str,
+    index: usize,
+    field: &'static str,
+}
+
+impl Display for ItemKey {
+    fn fmt(&self, formatter: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(formatter, "{}[{}].{}", self.list, self.index, self.field)
     }
 }
 
 const FINITE: &str = "must be finite";
 
-fn finite_vector(value: Vec3, key: &str) -> Result<(), SceneError> {
+fn finite_vector(value: Vec3, key: impl Display) -> Result<(), SceneError> {
     check(value.is_finite(), key, FINITE, value.to_array())
 }
 
@@ -98,21 +110,25 @@ impl Scene {
             self.spheres.len(),
         )?;
         for (index, sphere) in self.spheres.iter().enumerate() {
-            let key = |name: &str| format!("spheres[{index}].{name}");
-            finite_vector(sphere.center, &key("center"))?;
+            let key = |field| ItemKey {
+                list: "spheres",
+                index,
+                field,
+            };
+            finite_vector(sphere.center, key("center"))?;
             let radius = sphere.radius;
             check(
                 radius.is_finite() && radius > 0.0,
-                &key("radius"),
+                key("radius"),
                 "must be finite and > 0",
                 radius,
             )?;
-            finite_vector(sphere.color, &key("color"))?;
+            finite_vector(sphere.color, key("color"))?;
             if let Some(specular) = sphere.specular {
                 let rule = "must be finite and >= 0 (None is matte)";
                 check(
                     specular.is_finite() && specular >= 0.0,
-                    &key("specular"),
+                    key("specular"),
                     rule,
                     specular,
                 )?;
@@ -120,29 +136,33 @@ impl Scene {
             let reflective = sphere.reflective;
             check(
                 reflective.is_finite(),
-                &key("reflective"),
+                key("reflective"),
                 FINITE,
                 reflective,
             )?;
         }
         for (index, light) in self.lights.iter().enumerate() {
-            let key = |name: &str| format!("lights[{index}].{name}");
+            let key = |field| ItemKey {
+                list: "lights",
+                index,
+                field,
+            };
             let intensity = light.intensity();
             check(
                 intensity.is_finite() && intensity >= 0.0,
-                &key("intensity"),
+                key("intensity"),
                 "must be finite and >= 0",
                 intensity,
             )?;
             match *light {
                 Light::Ambient { .. } => {}
-                Light::Point { position, .. } => finite_vector(position, &key("position"))?,
+                Light::Point { position, .. } => finite_vector(position, key("position"))?,
                 Light::Directional { direction, .. } => {
                     let squared = direction.length_squared();
                     let rule = "must have a squared length that is > 0 and finite in f32";
                     check(
                         squared > 0.0 && squared.is_finite(),
-                        &key("direction"),
+                        key("direction"),
                         rule,
                         direction.to_array(),
                     )?;
