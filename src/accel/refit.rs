@@ -77,6 +77,16 @@ impl Placement {
         }
         Placement { parents, leaves }
     }
+
+    /// The leaf holding sphere `sphere`.
+    pub fn leaf(&self, sphere: u32) -> u32 {
+        self.leaves[sphere as usize]
+    }
+
+    /// The parent of node `node` (the root is its own).
+    pub fn parent(&self, node: u32) -> u32 {
+        self.parents[node as usize]
+    }
 }
 
 pub(super) fn refit_spheres(

@@ -261,3 +261,162 @@ impl Tree {
         refit
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+
+    use super::*;
+    use crate::accel::{origin_reach, sphere_bounds};
+    use crate::scene::animation::{Aim, SphereTracks, Track};
+    use crate::scene::random::field_scene;
+    use crate::scene::Sphere;
+
+    /// Every sphere's padded box, for the frame's true ray origins, lies in its leaf's box and
+    /// so in every box above it, and the packet layout is the one a fresh layout of the tree's
+    /// order gives: what the traversals rely on.
+    #[track_caller]
+    fn assert_consistent(prepared: &Prepared, frame: u32) {
+        let scene = prepared.scene();
+        let tree = prepared.tree.as_ref().unwrap();
+        let origins = ray_origin_bounds(&scene.spheres, scene.camera.position);
+        assert!(tree.origins.contains(&origins), "frame {frame}");
+        let placement = Placement::of(&tree.bvh);
+        if tree.accel == Accel::Bvh {
+            for (id, sphere) in scene.spheres.iter().enumerate() {
+                let padded = sphere_bounds(sphere, origin_reach(&origins, sphere.center));
+                let mut node = placement.leaf(id as u32);
+                loop {
+                    let bounds = tree.bvh.nodes[node as usize].bounds();
+                    assert!(bounds.contains(&padded), "frame {frame}, sphere {id}");
+                    if node == 0 {
+                        break;
+                    }
+                    node = placement.parent(node);
+                }
+            }
+        }
+        let fresh = SpheresN::new(scene, &tree.bvh.order);
+        let packet = tree.packet.as_ref().unwrap();
+        let bits = |spheres: &SpheresN| -> Vec<[u32; 8]> {
+            let constants = spheres.constants.iter().map(|c| {
+                let [x, y, z] = c.center.to_array().map(f32::to_bits);
+                let [r, r2, o] = [c.radius, c.radius_squared, c.camera_offset].map(f32::to_bits);
+                [x, y, z, c.id, r, r2, o, 0]
+            });
+            let materials = spheres.materials.iter().map(|m| m.map(f32::to_bits));
+            constants.chain(materials).collect()
+        };
+        assert!(
+            bits(packet) == bits(&fresh),
+            "frame {frame}: the layout went stale"
+        );
+    }
+
+    fn track<T: crate::scene::animation::Interpolate>(keys: &[(u32, T)]) -> Track<T> {
+        Track::new(keys.to_vec())
+    }
+
+    #[test]
+    fn a_moving_camera_and_keyframed_spheres_keep_the_tree_and_refit_their_leaves() {
+        let scene = field_scene(3, 2000, 32, 24, 2);
+        let far = Vec3::new(500.0, 20.0, -300.0);
+        let tracks = |to: Vec3| SphereTracks {
+            center: track(&[(0, scene.spheres[1].center), (4, to)]),
+            radius: track(&[(2, 3.0)]),
+            ..SphereTracks::default()
+        };
+        let camera = track(&[
+            (0, scene.camera.position),
+            (4, Vec3::new(30.0, 60.0, -40.0)),
+        ]);
+        let animation = Animation::new(
+            scene.clone(),
+            5,
+            camera,
+            Aim::Fixed,
+            vec![(1, tracks(far)), (700, tracks(Vec3::ZERO))],
+        );
+        let mut prepared = Prepared::new(
+            &animation,
+            RenderOverrides::default(),
+            Accel::Bvh,
+            Backend::Packet,
+        );
+        prepared.update(0).unwrap();
+        let order = prepared.tree.as_ref().unwrap().bvh.order.clone();
+        for frame in [1, 4, 2, 3, 0] {
+            prepared.update(frame).unwrap();
+            assert_eq!(prepared.scene, animation.scene_at(frame), "frame {frame}");
+            assert_consistent(&prepared, frame);
+            // One tree for every frame: refitted, never rebuilt (its order would change).
+            assert!(
+                prepared.tree.as_ref().unwrap().bvh.order == order,
+                "frame {frame}"
+            );
+        }
+    }
+
+    /// An animation of `frames` frames whose spheres come from per-frame files of
+    /// `spheres(frame)`, written in `dir`.
+    fn per_frame(dir: &std::path::Path, spheres: impl Fn(u32) -> Vec<Sphere>) -> Animation {
+        let frames = 4;
+        for frame in 0..frames {
+            let scene = Scene {
+                spheres: spheres(frame),
+                ..crate::scene::book::reflections()
+            };
+            let mut file = std::fs::File::create(dir.join(format!("f{frame}.ply"))).unwrap();
+            crate::scene::ply::write_spheres(&scene.spheres, &mut file).unwrap();
+        }
+        let pattern = format!("{}/f{{frame}}.ply", dir.display());
+        let files = vec![
+            crate::scene::FramePath::parse(std::path::Path::new(""), &pattern)
+                .unwrap()
+                .unwrap(),
+        ];
+        let mut scene = crate::scene::book::reflections();
+        scene.spheres.truncate(1);
+        let still = Animation::new(scene, frames, Track::default(), Aim::Fixed, Vec::new());
+        still.with_frame_files(files)
+    }
+
+    #[test]
+    fn per_frame_files_refit_while_the_count_and_the_cost_hold_and_rebuild_otherwise() {
+        let dir = tempfile::tempdir().unwrap();
+        let field = field_scene(5, 3000, 32, 24, 2).spheres;
+        let animation = per_frame(dir.path(), |frame| {
+            let mut spheres = field.clone();
+            match frame {
+                // Drifted a little: a refit holds.
+                1 => spheres.iter_mut().for_each(|s| s.center.x += 0.05),
+                // Shuffled across the field: a refit this poor is rebuilt.
+                2 => spheres.reverse(),
+                // Fewer: rebuilt.
+                3 => spheres.truncate(2000),
+                _ => {}
+            }
+            spheres
+        });
+        let mut prepared = Prepared::new(
+            &animation,
+            RenderOverrides::default(),
+            Accel::Bvh,
+            Backend::Packet,
+        );
+        let mut orders = Vec::new();
+        for frame in 0..4 {
+            prepared.update(frame).unwrap();
+            assert_eq!(
+                prepared.scene,
+                animation.load_frame(frame).unwrap(),
+                "frame {frame}"
+            );
+            assert_consistent(&prepared, frame);
+            orders.push(prepared.tree.as_ref().unwrap().bvh.order.clone());
+        }
+        assert!(orders[1] == orders[0], "frame 1 refits");
+        assert!(orders[2] != orders[1], "frame 2 rebuilds");
+        assert_eq!(orders[3].len(), 2001, "frame 3 rebuilds for its count");
+    }
+}
