@@ -542,6 +542,7 @@ fn figures_json(
         ("build_seconds", json!(stats.accel.build.as_secs_f64())),
         ("bvh_nodes", json!(stats.accel.nodes)),
         ("bvh_bytes", json!(stats.accel.bytes)),
+        ("bvh_sah_cost", json!(stats.accel.sah_cost)),
         ("seconds", json!(stats.elapsed.as_secs_f64())),
         ("rays_primary", json!(stats.rays.primary)),
         ("rays_shadow", json!(stats.rays.shadow)),

@@ -96,6 +96,9 @@ pub struct AccelStats {
     pub nodes: usize,
     /// Bytes of nodes and sphere order.
     pub bytes: usize,
+    /// The tree's SAH cost ([`Bvh::sah_cost`]): the expected node visits and sphere tests of a
+    /// ray through it, which refits of moving spheres make grow.
+    pub sah_cost: f32,
 }
 
 /// What one render did.
@@ -136,6 +139,7 @@ pub fn build(scene: &Scene, accel: Accel) -> (Bvh, AccelStats) {
         build: start.elapsed(),
         nodes: bvh.nodes.len(),
         bytes: bvh.bytes(),
+        sah_cost: bvh.sah_cost(),
     };
     (bvh, stats)
 }

@@ -57,6 +57,8 @@ struct Tree {
     origins: Aabb,
     /// The SAH cost as built.
     built_cost: f32,
+    /// The SAH cost now.
+    cost: f32,
     /// Where the keyframed spheres lie, for refits of their leaves.
     placement: Option<Placement>,
     /// The packet layout, when the packet backend traces.
@@ -151,7 +153,10 @@ impl<'a> Prepared<'a> {
             self.tree = Some(self.build(accel, origins));
         } else if let Some(tree) = &mut self.tree {
             let refitted = tree.update(&self.scene, &self.moved, per_frame, camera_moved, origins);
-            if refitted && tree.bvh.sah_cost() > REFIT_COST_GROWTH * tree.built_cost {
+            if refitted {
+                tree.cost = tree.bvh.sah_cost();
+            }
+            if tree.cost > REFIT_COST_GROWTH * tree.built_cost {
                 let origins = tree.origins;
                 self.tree = Some(self.build(accel, origins));
             }
@@ -183,8 +188,10 @@ impl<'a> Prepared<'a> {
             let slots = moving.map(|index| (index as u32, index as u32)).collect();
             (None, slots)
         };
+        let cost = bvh.sah_cost();
         Tree {
-            built_cost: bvh.sah_cost(),
+            built_cost: cost,
+            cost,
             packet: (self.backend == Backend::Packet)
                 .then(|| SpheresN::new(&self.scene, &bvh.order)),
             bvh,
@@ -211,6 +218,7 @@ impl<'a> Prepared<'a> {
             build: times.build,
             nodes: tree.bvh.nodes.len(),
             bytes: tree.bvh.bytes(),
+            sah_cost: tree.cost,
         };
         trace_frame(&self.scene, &tree.bvh, tree.packet.as_ref(), accel, options)
     }
