@@ -444,3 +444,40 @@ fn each_rendered_record_says_where_its_time_went() {
         assert!(summary.contains(stage), "{stage:?} in {summary}");
     }
 }
+
+#[test]
+fn large_images_read_each_next_frame_ahead_and_still_equal_their_still_scenes() {
+    // 512x512 is past the size rendered side by side: one image at a time, the next frame's
+    // file read while this one traces.
+    let dir = tempfile::tempdir().unwrap();
+    let dir = dir.path();
+    write_scenes(dir, true);
+    let size = ["--width", "512", "--height", "512"];
+    for frame in 0..FRAMES {
+        let (scene, out) = (format!("still_{frame}.toml"), format!("still/{frame}.png"));
+        render(dir, &[&[&scene, "-o", &out][..], &size].concat());
+    }
+    render(
+        dir,
+        &[&["anim.toml", "-o", "batch/{frame}.png"][..], &size].concat(),
+    );
+    for frame in 0..FRAMES {
+        let (batch, still) = (format!("batch/{frame}.png"), format!("still/{frame}.png"));
+        assert!(
+            read(&dir.join(batch)) == read(&dir.join(still)),
+            "frame {frame}"
+        );
+    }
+    // A frame file gone: that frame alone fails, the one after it (read ahead) is rendered.
+    std::fs::remove_file(dir.join("step_0003.ply")).unwrap();
+    let args = ["anim.toml", "-o", "kept/{frame}.png", "--keep-going"];
+    let output = raypack(&[&["render"][..], &args, &size].concat(), dir);
+    assert_eq!(output.status.code(), Some(3), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("step_0003.ply"),
+        "{}",
+        stderr(&output)
+    );
+    let expected: Vec<String> = [0, 1, 2, 4, 5].iter().map(|f| format!("{f}.png")).collect();
+    assert_eq!(files_in(&dir.join("kept")), expected);
+}

@@ -27,8 +27,9 @@ use rayon::prelude::*;
 
 use crate::error::Error;
 use crate::film;
+use crate::render::prepared::FrameSpheres;
 use crate::render::{Accel, AovSet, Backend, Prepared, RayCounts, RenderOptions, RenderStats};
-use crate::scene::{Animation, RenderOverrides, Scene};
+use crate::scene::{Animation, RenderOverrides, Scene, Sphere};
 
 /// Images below this many pixels are rendered one per worker, side by side: splitting a small
 /// image's rows over all cores costs more in synchronisation than it gains, and leaves cores
@@ -261,10 +262,14 @@ pub fn run<'a>(
     let start = Instant::now();
     let failed = AtomicBool::new(false);
     let load_reported: Vec<AtomicBool> = inputs.iter().map(|_| AtomicBool::new(false)).collect();
-    // The scene last prepared on this worker, if any, and which input it is.
-    let render_one = |prepared: &mut Option<(usize, Prepared<'a>)>, job: &Job| -> Summary {
+    // `prepared` is the scene last prepared on this worker, if any, and which input it is;
+    // `ahead`, the job's per-frame sphere files if they were read ahead.
+    let render_one = |prepared: &mut Option<(usize, Prepared<'a>)>,
+                      job: &Job,
+                      ahead: Option<FrameSpheres>|
+     -> (Summary, Vec<Sphere>) {
         if stop.requested().is_some() || failed.load(Ordering::Relaxed) {
-            return Summary::default();
+            return (Summary::default(), Vec::new());
         }
         let started = Instant::now();
         let input = &inputs[job.input];
@@ -280,7 +285,17 @@ pub fn run<'a>(
                 &mut prepared.insert((job.input, fresh)).1
             }
         };
-        let updated = match prepared.update(job.frame) {
+        // The wait for files read ahead is this image's time; their reading, in the shadow of
+        // the last image, is not.
+        let mut waited = Duration::ZERO;
+        let (updated, memory) = match ahead {
+            Some(read) => {
+                waited = read.load;
+                prepared.update_from(read)
+            }
+            None => (prepared.update(job.frame), Vec::new()),
+        };
+        let updated = match updated {
             Ok(updated) => updated,
             Err(error) => {
                 if !settings.keep_going {
@@ -290,10 +305,11 @@ pub fn run<'a>(
                     job,
                     error: error.into(),
                 });
-                return Summary {
+                let invalid = Summary {
                     invalid: 1,
                     ..Summary::default()
                 };
+                return (invalid, memory);
             }
         };
         let options = RenderOptions {
@@ -318,7 +334,7 @@ pub fn run<'a>(
             build: updated.build,
             trace: stats.elapsed,
             write,
-            total: scene_load + started.elapsed(),
+            total: scene_load + waited + started.elapsed(),
         };
         let ok = written.is_ok();
         if !ok && !settings.keep_going {
@@ -331,13 +347,14 @@ pub fn run<'a>(
             times,
             written,
         }));
-        Summary {
+        let summary = Summary {
             finished: usize::from(ok),
             failed: usize::from(!ok),
             rays: stats.rays,
             times,
             ..Summary::default()
-        }
+        };
+        (summary, memory)
     };
     let small: Vec<bool> = inputs
         .iter()
@@ -357,14 +374,39 @@ pub fn run<'a>(
     // another one is idle.
     let side_by_side = small_jobs
         .par_iter()
-        .map_init(|| None, |prepared, job| render_one(prepared, job))
+        .map_init(|| None, |prepared, job| render_one(prepared, job, None).0)
         .reduce(Summary::default, Summary::add);
     // Large images one after another, each over all workers, through one preparation a scene.
-    let mut prepared = None;
-    let one_by_one = large_jobs
-        .iter()
-        .map(|job| render_one(&mut prepared, job))
-        .fold(Summary::default(), Summary::add);
+    // The next image's per-frame sphere files are read on a thread of their own while this
+    // one renders: the reading is one core's work, which would leave the others idle.
+    let one_by_one = std::thread::scope(|scope| {
+        let mut prepared = None;
+        let mut ahead: Option<std::thread::ScopedJoinHandle<FrameSpheres>> = None;
+        let mut memory = Vec::new();
+        let mut summary = Summary::default();
+        for (index, job) in large_jobs.iter().enumerate() {
+            if stop.requested().is_some() || failed.load(Ordering::Relaxed) {
+                break;
+            }
+            let waiting = Instant::now();
+            let read = ahead.take().and_then(|reading| reading.join().ok());
+            let read = read.map(|mut read| {
+                read.load = waiting.elapsed();
+                read
+            });
+            if let Some(next) = large_jobs.get(index + 1) {
+                let animation = &inputs[next.input].animation;
+                if next.input == job.input && !animation.frame_files().is_empty() {
+                    let (frame, memory) = (next.frame, std::mem::take(&mut memory));
+                    ahead = Some(scope.spawn(move || FrameSpheres::read(animation, frame, memory)));
+                }
+            }
+            let (rendered, spare) = render_one(&mut prepared, job, read);
+            summary = summary.add(rendered);
+            memory = spare;
+        }
+        summary
+    });
     Summary {
         elapsed: start.elapsed(),
         ..side_by_side.add(one_by_one)

@@ -22,7 +22,7 @@ use super::{trace_frame, Accel, AccelStats, Backend, RenderOptions, Rendered};
 use crate::accel::{ray_origin_bounds, Aabb, BuildOptions, Bvh, Placement};
 use crate::error::SceneError;
 use crate::packet::SpheresN;
-use crate::scene::{Animation, RenderOverrides, Scene};
+use crate::scene::{Animation, RenderOverrides, Scene, Sphere};
 
 /// How far refits may let a tree's SAH cost grow, relative to its cost when built, before the
 /// next frame rebuilds it instead (measured on per-frame sphere files of drifting spheres: see
@@ -46,6 +46,8 @@ pub struct Prepared<'a> {
     tree: Option<Tree>,
     /// The spheres of the current frame that keyframes changed (scratch).
     moved: Vec<u32>,
+    /// Memory for reading per-frame sphere files.
+    spare: Vec<Sphere>,
 }
 
 /// The tree over a frame's spheres, and what keeps it up to date.
@@ -65,6 +67,28 @@ struct Tree {
     packet: Option<SpheresN>,
     /// Each keyframed sphere and its position in [`Bvh::order`], by ascending sphere.
     slots: Vec<(u32, u32)>,
+}
+
+/// The spheres of one frame's per-frame sphere files, read (empty for an animation without).
+pub struct FrameSpheres {
+    frame: u32,
+    spheres: Result<Vec<Sphere>, SceneError>,
+    /// How long reading them took (or, read ahead, how long the frame waited for them).
+    pub load: Duration,
+}
+
+impl FrameSpheres {
+    /// Reads `frame`'s per-frame sphere files of `animation` into `memory` (cleared first).
+    pub fn read(animation: &Animation, frame: u32, mut memory: Vec<Sphere>) -> FrameSpheres {
+        let start = Instant::now();
+        memory.clear();
+        let spheres = animation.frame_spheres(frame, &mut memory).map(|()| memory);
+        FrameSpheres {
+            frame,
+            spheres,
+            load: start.elapsed(),
+        }
+    }
 }
 
 /// What a frame's update cost, by stage.
@@ -101,6 +125,7 @@ impl<'a> Prepared<'a> {
             keyed_origins,
             tree: None,
             moved: Vec::new(),
+            spare: Vec::new(),
         }
     }
 
@@ -112,6 +137,43 @@ impl<'a> Prepared<'a> {
     /// Brings the scene, the tree and the layout to `frame`. On an error (a per-frame sphere
     /// file missing or bad) nothing of the frame can be traced; the next update starts afresh.
     pub fn update(&mut self, frame: u32) -> Result<UpdateTimes, SceneError> {
+        let memory = std::mem::take(&mut self.spare);
+        let (updated, memory) = self.update_from(FrameSpheres::read(self.animation, frame, memory));
+        self.spare = memory;
+        updated
+    }
+
+    /// The animation this prepares.
+    pub fn animation(&self) -> &'a Animation {
+        self.animation
+    }
+
+    /// [`Prepared::update`] to the frame whose sphere files `read` holds, read ahead (on
+    /// another thread while the last frame traced). Gives back `read`'s memory for the next.
+    pub fn update_from(
+        &mut self,
+        read: FrameSpheres,
+    ) -> (Result<UpdateTimes, SceneError>, Vec<Sphere>) {
+        let FrameSpheres {
+            frame,
+            spheres,
+            load,
+        } = read;
+        match spheres {
+            Ok(spheres) => {
+                let updated = self.update_to(frame, &spheres, load);
+                (Ok(updated), spheres)
+            }
+            Err(error) => {
+                self.frame = None;
+                (Err(error), Vec::new())
+            }
+        }
+    }
+
+    /// Brings everything to `frame`, whose per-frame files held `frame_spheres` (read in
+    /// `load`).
+    fn update_to(&mut self, frame: u32, frame_spheres: &[Sphere], load: Duration) -> UpdateTimes {
         let start = Instant::now();
         let first = self.frame.is_none();
         self.frame = None;
@@ -127,9 +189,8 @@ impl<'a> Prepared<'a> {
         let per_frame = !animation.frame_files().is_empty();
         if per_frame {
             self.scene.spheres.truncate(self.fixed_spheres);
-            animation.frame_spheres(frame, &mut self.scene.spheres)?;
+            self.scene.spheres.extend_from_slice(frame_spheres);
         }
-        let loaded = start.elapsed();
 
         // Checked for every frame by the loader; a hand-built degenerate aim keeps the scene's.
         let camera = animation
@@ -162,10 +223,10 @@ impl<'a> Prepared<'a> {
             }
         }
         self.frame = Some(frame);
-        Ok(UpdateTimes {
-            load: loaded,
-            build: start.elapsed() - loaded,
-        })
+        UpdateTimes {
+            load,
+            build: start.elapsed(),
+        }
     }
 
     /// A new tree over the current spheres, for rays from `origins`, with its layout.
@@ -278,7 +339,6 @@ mod tests {
     use crate::accel::{origin_reach, sphere_bounds};
     use crate::scene::animation::{Aim, SphereTracks, Track};
     use crate::scene::random::field_scene;
-    use crate::scene::Sphere;
 
     /// Every sphere's padded box, for the frame's true ray origins, lies in its leaf's box and
     /// so in every box above it, and the packet layout is the one a fresh layout of the tree's
