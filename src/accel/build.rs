@@ -232,32 +232,46 @@ impl Binning {
     /// The bin of `centre` along each axis: clamped to the bins in f32 (`max` first, which
     /// turns a NaN from `0 * inf`, when the extent is tiny, into 0; the top face goes in the
     /// last bin), then truncated in one SIMD conversion.
-    fn bin(&self, centre: Vec3A) -> [usize; 3] {
+    fn bins(&self, centre: Vec3A) -> [usize; 3] {
         let slot = ((centre - self.origin) * self.scale)
             .max(Vec3A::ZERO)
             .min(self.last);
         let [x, y, z, _] = f32x4::new([slot.x, slot.y, slot.z, 0.0])
             .fast_trunc_int()
             .to_array();
-        [x as usize, y as usize, z as usize]
+        // Already below MAX_BINS; the mask tells the compiler so, which drops the bounds checks
+        // of the binning loop.
+        let in_bins = |slot: i32| slot as usize & (MAX_BINS as usize - 1);
+        [in_bins(x), in_bins(y), in_bins(z)]
     }
 }
 
-/// Per axis and bin: the union of the boxes whose centre falls in it, and their number. One
-/// is reused for every node of a subtree: clearing `used` bins costs far less than making a
-/// new one for each of a million nodes.
+/// One bin: the union of the boxes whose centre falls in it, and their number.
+#[derive(Debug, Clone, Copy)]
+struct Bin {
+    bounds: Box3,
+    count: u32,
+}
+
+impl Bin {
+    const EMPTY: Bin = Bin {
+        bounds: Box3::EMPTY,
+        count: 0,
+    };
+}
+
+/// The bins of each axis. One is reused for every node of a subtree: clearing `used` bins
+/// costs far less than making a new one for each of a million nodes.
 #[derive(Clone)]
 struct Bins {
-    bounds: [[Box3; MAX_BINS as usize]; 3],
-    counts: [[u32; MAX_BINS as usize]; 3],
+    axes: [[Bin; MAX_BINS as usize]; 3],
     used: usize,
 }
 
 impl Bins {
     fn new(used: u32) -> Box<Bins> {
         Box::new(Bins {
-            bounds: [[Box3::EMPTY; MAX_BINS as usize]; 3],
-            counts: [[0; MAX_BINS as usize]; 3],
+            axes: [[Bin::EMPTY; MAX_BINS as usize]; 3],
             used: used as usize,
         })
     }
@@ -265,26 +279,27 @@ impl Bins {
     /// Empties the first `used` bins, the ones the next node bins into.
     fn clear(&mut self, used: usize) {
         self.used = used;
-        for axis in 0..3 {
-            self.bounds[axis][..self.used].fill(Box3::EMPTY);
-            self.counts[axis][..self.used].fill(0);
+        for bins in &mut self.axes {
+            bins[..used].fill(Bin::EMPTY);
         }
     }
 
     fn add(&mut self, boxes: &[Box3], binning: &Binning) {
         for b in boxes {
-            for (axis, slot) in binning.bin(b.centre()).into_iter().enumerate() {
-                self.bounds[axis][slot] = self.bounds[axis][slot].union(*b);
-                self.counts[axis][slot] += 1;
+            for (bins, slot) in self.axes.iter_mut().zip(binning.bins(b.centre())) {
+                let bin = &mut bins[slot];
+                bin.bounds = bin.bounds.union(*b);
+                bin.count += 1;
             }
         }
     }
 
     fn merge(mut self: Box<Bins>, other: Box<Bins>) -> Box<Bins> {
-        for axis in 0..3 {
-            for slot in 0..self.used {
-                self.bounds[axis][slot] = self.bounds[axis][slot].union(other.bounds[axis][slot]);
-                self.counts[axis][slot] += other.counts[axis][slot];
+        let used = self.used;
+        for (bins, others) in self.axes.iter_mut().zip(&other.axes) {
+            for (bin, other) in bins[..used].iter_mut().zip(others) {
+                bin.bounds = bin.bounds.union(other.bounds);
+                bin.count += other.count;
             }
         }
         self
@@ -294,14 +309,21 @@ impl Bins {
 /// A split plane: spheres whose centre's bin along `axis` is below `bin` go left.
 #[derive(Debug, Clone, Copy)]
 struct Plane {
-    binning: Binning,
     axis: usize,
+    /// The binning's origin and scale along `axis`.
+    origin: f32,
+    scale: f32,
     bin: usize,
 }
 
 impl Plane {
+    /// Whether the sphere's bin along the axis ([`Binning::bins`]) is below `bin`, by the same
+    /// operations on one lane without the last two: for a whole `bin` from 1 to the last bin,
+    /// neither clamping `x >= 0` to the last bin nor truncating it changes whether it is below
+    /// `bin`. (`max` turns a NaN into 0 as it does there.)
     fn goes_left(&self, sphere: &Box3) -> bool {
-        self.binning.bin(sphere.centre())[self.axis] < self.bin
+        let centre = 0.5 * (sphere.min[self.axis] + sphere.max[self.axis]);
+        ((centre - self.origin) * self.scale).max(0.0) < self.bin as f32
     }
 }
 
@@ -508,19 +530,19 @@ impl Builder {
         let used = used as usize;
         let mut best: Option<(f32, Plane)> = None;
         for axis in (0..3).filter(|&axis| binning.scale[axis] > 0.0) {
-            let (bounds, counts) = (&bins.bounds[axis][..used], &bins.counts[axis][..used]);
+            let axis_bins = &bins.axes[axis][..used];
             // right[i]: area and count of bins i.. (the right side of boundary i).
             let mut right = [(0.0f32, 0u32); MAX_BINS as usize];
             let (mut union, mut count) = (Box3::EMPTY, 0);
             for i in (1..used).rev() {
-                union = union.union(bounds[i]);
-                count += counts[i];
+                union = union.union(axis_bins[i].bounds);
+                count += axis_bins[i].count;
                 right[i] = (if count > 0 { union.area() } else { 0.0 }, count);
             }
             let (mut union, mut count) = (Box3::EMPTY, 0);
             for i in 1..used {
-                union = union.union(bounds[i - 1]);
-                count += counts[i - 1];
+                union = union.union(axis_bins[i - 1].bounds);
+                count += axis_bins[i - 1].count;
                 let (right_area, right_count) = right[i];
                 if count == 0 || right_count == 0 {
                     continue;
@@ -530,8 +552,9 @@ impl Builder {
                     best = Some((
                         cost,
                         Plane {
-                            binning,
                             axis,
+                            origin: binning.origin[axis],
+                            scale: binning.scale[axis],
                             bin: i,
                         },
                     ));
@@ -547,22 +570,20 @@ impl Builder {
 ///
 /// Lomuto's scheme without a branch on the outcome, which for a good split is a coin toss:
 /// every sphere is swapped with the one at the front boundary, which advances past it when it
-/// goes left.
+/// goes left. The extents are taken afterwards, one pass over each side: accumulating them in
+/// the loop, into the side chosen by the outcome, chained every sphere through memory.
 fn partition(
     boxes: &mut [Box3],
     indices: &mut [u32],
     goes_left: impl Fn(&Box3) -> bool,
 ) -> (usize, Extent, Extent) {
-    // [right, left], indexed by `goes_left`.
-    let mut sides = [Extent::EMPTY; 2];
     let mut front = 0;
     for i in 0..boxes.len() {
-        let sphere = boxes[i];
-        let left = usize::from(goes_left(&sphere));
+        let left = goes_left(&boxes[i]);
         boxes.swap(front, i);
         indices.swap(front, i);
-        sides[left].add(&sphere);
-        front += left;
+        front += usize::from(left);
     }
-    (front, sides[1], sides[0])
+    let (left, right) = boxes.split_at(front);
+    (front, Extent::of(left), Extent::of(right))
 }
