@@ -11,7 +11,9 @@
 
 use glam::{Mat3, Vec3};
 
-use super::{check_depth, check_samples, check_size, Light, RenderOverrides, Scene, MAX_SPHERES};
+use super::{
+    check_depth, check_samples, check_size, Light, RenderOverrides, Scene, Sphere, MAX_SPHERES,
+};
 use crate::error::SceneError;
 
 /// How errors of a scene built in code name it.
@@ -33,10 +35,17 @@ fn check(
     rule: &str,
     found: impl std::fmt::Debug,
 ) -> Result<(), SceneError> {
+    obeys(holds, rule, found).map_err(|message| refuse(key, message))
+}
+
+/// `rule` must hold, or the message says so with what was found: for the checks of each
+/// sphere, whose key is only written out for the one that breaks a rule (formatting a key for
+/// each of a million valid spheres took longer than tracing them).
+fn obeys(holds: bool, rule: &str, found: impl std::fmt::Debug) -> Result<(), String> {
     if holds {
         Ok(())
     } else {
-        Err(refuse(key, format!("{rule}, got {found:?}")))
+        Err(format!("{rule}, got {found:?}"))
     }
 }
 
@@ -48,6 +57,30 @@ fn finite_vector(value: Vec3, key: &str) -> Result<(), SceneError> {
 
 fn finite_matrix(value: Mat3, key: &str) -> Result<(), SceneError> {
     check(value.is_finite(), key, FINITE, value.to_cols_array())
+}
+
+/// The first rule `sphere` breaks: the field's name and the message.
+fn sphere_problem(sphere: &Sphere) -> Result<(), (&'static str, String)> {
+    let finite = |value: Vec3| obeys(value.is_finite(), FINITE, value.to_array());
+    finite(sphere.center).map_err(|message| ("center", message))?;
+    let radius = sphere.radius;
+    obeys(
+        radius.is_finite() && radius > 0.0,
+        "must be finite and > 0",
+        radius,
+    )
+    .map_err(|message| ("radius", message))?;
+    finite(sphere.color).map_err(|message| ("color", message))?;
+    if let Some(specular) = sphere.specular {
+        obeys(
+            specular.is_finite() && specular >= 0.0,
+            "must be finite and >= 0 (None is matte)",
+            specular,
+        )
+        .map_err(|message| ("specular", message))?;
+    }
+    let reflective = sphere.reflective;
+    obeys(reflective.is_finite(), FINITE, reflective).map_err(|message| ("reflective", message))
 }
 
 impl Scene {
@@ -98,32 +131,8 @@ impl Scene {
             self.spheres.len(),
         )?;
         for (index, sphere) in self.spheres.iter().enumerate() {
-            let key = |name: &str| format!("spheres[{index}].{name}");
-            finite_vector(sphere.center, &key("center"))?;
-            let radius = sphere.radius;
-            check(
-                radius.is_finite() && radius > 0.0,
-                &key("radius"),
-                "must be finite and > 0",
-                radius,
-            )?;
-            finite_vector(sphere.color, &key("color"))?;
-            if let Some(specular) = sphere.specular {
-                let rule = "must be finite and >= 0 (None is matte)";
-                check(
-                    specular.is_finite() && specular >= 0.0,
-                    &key("specular"),
-                    rule,
-                    specular,
-                )?;
-            }
-            let reflective = sphere.reflective;
-            check(
-                reflective.is_finite(),
-                &key("reflective"),
-                FINITE,
-                reflective,
-            )?;
+            sphere_problem(sphere)
+                .map_err(|(name, message)| refuse(format!("spheres[{index}].{name}"), message))?;
         }
         for (index, light) in self.lights.iter().enumerate() {
             let key = |name: &str| format!("lights[{index}].{name}");
