@@ -123,6 +123,62 @@ fn truncated_data_is_refused_at_its_vertex_and_property() {
 }
 
 #[test]
+fn vertices_cut_short_after_an_element_with_lists_are_refused_at_their_property() {
+    // The face's list takes more than the header's count allows for, so the vertices' fixed
+    // records end inside the third one: after its x, before its y.
+    let mut bytes = b"ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list uchar int corners\n\
+        element vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty float radius\n\
+        end_header\n"
+        .to_vec();
+    bytes.push(3);
+    bytes.extend([0u8; 12]);
+    bytes.extend(floats(&[0.0, 0.0, 5.0, 1.0, 0.0, 0.0, 5.0, 1.0, 0.0]));
+    assert_refused(Some(&bytes), &["vertex 2", "property `y`", "truncated"]);
+}
+
+/// A binary file of `count` spheres on a line, with `changes` made to vertex values
+/// (vertex, property index in x y z radius, value).
+fn many_vertices(count: u32, changes: &[(u32, usize, f32)]) -> Vec<u8> {
+    let mut values: Vec<f32> = (0..count).flat_map(|i| [i as f32, 0.0, 5.0, 0.5]).collect();
+    for &(vertex, property, value) in changes {
+        values[vertex as usize * 4 + property] = value;
+    }
+    binary(&XYZR, u64::from(count), &values)
+}
+
+#[test]
+fn a_large_binary_file_loads_every_vertex_and_names_its_first_bad_one() {
+    // Far more vertices than one block of the reader, so that blocks and their parallel
+    // decoding meet in the middle of the file.
+    let count = 300_000;
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.toml"), scene_with("s.ply")).unwrap();
+    std::fs::write(dir.path().join("s.ply"), many_vertices(count, &[])).unwrap();
+    let loaded = load(&dir.path().join("scene.toml")).unwrap();
+    let spheres = &loaded.animation.scene().spheres[1..];
+    assert_eq!(spheres.len(), count as usize);
+    for (i, sphere) in spheres.iter().enumerate() {
+        assert_eq!(
+            (sphere.center, sphere.radius),
+            (Vec3::new(i as f32, 0.0, 5.0), 0.5),
+            "vertex {i}"
+        );
+    }
+    // The first bad vertex is named, wherever the others are.
+    let bad = many_vertices(
+        count,
+        &[
+            (299_999, 0, f32::NAN),
+            (200_001, 3, -1.0),
+            (70_000, 1, f32::INFINITY),
+        ],
+    );
+    assert_refused(Some(&bad), &["vertex 70000: y must be a finite number"]);
+    let bad = many_vertices(count, &[(299_999, 0, f32::NAN), (200_001, 3, -1.0)]);
+    assert_refused(Some(&bad), &["vertex 200001: radius must be > 0, got -1"]);
+}
+
+#[test]
 fn an_impossible_vertex_count_is_refused_before_allocating() {
     // 10^15 vertices of 16 bytes: a reader that allocated first would abort, not exit 3.
     let ply = binary(&XYZR, 1_000_000_000_000_000, &[0.0, 0.0, 5.0, 1.0]);

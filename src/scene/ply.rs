@@ -14,6 +14,7 @@ use std::io::{BufRead, BufReader, ErrorKind, Read};
 use std::path::Path;
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 use super::load::{Rule, CHANNEL, FINITE, RADIUS, REFLECTIVE, SPECULAR};
 use super::{Sphere, MAX_SPHERES};
@@ -279,12 +280,19 @@ pub fn read_spheres(
             &elements[..=vertex_at],
             spheres,
         ),
-        Format::Binary { big_endian } => data(
-            &mut Binary { input, big_endian },
-            &reading,
-            &elements[..=vertex_at],
-            spheres,
-        ),
+        Format::Binary { big_endian } => {
+            let fixed = vertex
+                .properties
+                .iter()
+                .all(|property| matches!(property.kind, Kind::Scalar(_)));
+            let mut values = Binary { input, big_endian };
+            if fixed {
+                skip_elements(&mut values, &reading, &elements[..vertex_at])?;
+                binary_vertices(&mut values.input, big_endian, &reading, vertex, spheres)
+            } else {
+                data(&mut values, &reading, &elements[..=vertex_at], spheres)
+            }
+        }
     }?;
     Ok(count)
 }
@@ -447,21 +455,31 @@ impl<R: Read> Values for Binary<R> {
                 ErrorKind::UnexpectedEof => Unreadable::End,
                 _ => Unreadable::Io(error),
             })?;
-        if !self.big_endian {
-            bytes.reverse();
+        Ok(decode(scalar, bytes, self.big_endian))
+    }
+}
+
+/// The value of `scalar` in its `bytes` (exactly `scalar.bytes()` of them).
+#[inline]
+fn decode(scalar: Scalar, bytes: &[u8], big_endian: bool) -> f64 {
+    /// The bytes in little-endian order.
+    #[inline]
+    fn ordered<const N: usize>(bytes: &[u8], big_endian: bool) -> [u8; N] {
+        let mut array: [u8; N] = bytes.try_into().expect("as many bytes as the type takes");
+        if big_endian {
+            array.reverse();
         }
-        // Big endian from here on.
-        let b = |i: usize| bytes[i];
-        Ok(match scalar {
-            Scalar::Char => f64::from(b(0) as i8),
-            Scalar::UChar => f64::from(b(0)),
-            Scalar::Short => f64::from(i16::from_be_bytes([b(0), b(1)])),
-            Scalar::UShort => f64::from(u16::from_be_bytes([b(0), b(1)])),
-            Scalar::Int => f64::from(i32::from_be_bytes([b(0), b(1), b(2), b(3)])),
-            Scalar::UInt => f64::from(u32::from_be_bytes([b(0), b(1), b(2), b(3)])),
-            Scalar::Float => f64::from(f32::from_be_bytes([b(0), b(1), b(2), b(3)])),
-            Scalar::Double => f64::from_be_bytes(std::array::from_fn(b)),
-        })
+        array
+    }
+    match scalar {
+        Scalar::Char => f64::from(i8::from_le_bytes(ordered(bytes, big_endian))),
+        Scalar::UChar => f64::from(u8::from_le_bytes(ordered(bytes, big_endian))),
+        Scalar::Short => f64::from(i16::from_le_bytes(ordered(bytes, big_endian))),
+        Scalar::UShort => f64::from(u16::from_le_bytes(ordered(bytes, big_endian))),
+        Scalar::Int => f64::from(i32::from_le_bytes(ordered(bytes, big_endian))),
+        Scalar::UInt => f64::from(u32::from_le_bytes(ordered(bytes, big_endian))),
+        Scalar::Float => f64::from(f32::from_le_bytes(ordered(bytes, big_endian))),
+        Scalar::Double => f64::from_le_bytes(ordered(bytes, big_endian)),
     }
 }
 
@@ -526,6 +544,35 @@ impl<R: BufRead> Values for Ascii<R> {
     }
 }
 
+/// The error of a value that cannot be read: element `index`, its `property`.
+fn unreadable(
+    reading: &Reading,
+    element: &Element,
+    index: u64,
+    property: &Property,
+    problem: Unreadable,
+) -> SceneError {
+    let what = if element.name == "vertex" {
+        format!("vertex {index}")
+    } else {
+        format!("element `{}` {index}", element.name)
+    };
+    let message = match problem {
+        Unreadable::End => format!(
+            "{what}: the data ends before property `{}`: the file is truncated (the header declares {} `{}` elements)",
+            property.name, element.count, element.name
+        ),
+        Unreadable::Word(word) => {
+            let scalar = match property.kind {
+                Kind::Scalar(scalar) | Kind::List(_, scalar) => scalar,
+            };
+            format!("{what}: property `{}` must be a {} number, got `{word}`", property.name, scalar.name())
+        }
+        Unreadable::Io(error) => format!("cannot read: {}", super::load::io_reason(&error)),
+    };
+    reading.error(None, message)
+}
+
 /// Reads `elements` (the vertex element last) and appends a sphere per vertex.
 fn data(
     values: &mut impl Values,
@@ -536,54 +583,10 @@ fn data(
     let (vertex, before) = elements
         .split_last()
         .expect("the vertex element is included");
-    let unreadable = |element: &Element, index: u64, property: &Property, problem: Unreadable| {
-        let what = if element.name == "vertex" {
-            format!("vertex {index}")
-        } else {
-            format!("element `{}` {index}", element.name)
-        };
-        let message = match problem {
-            Unreadable::End => format!(
-                "{what}: the data ends before property `{}`: the file is truncated (the header declares {} `{}` elements)",
-                property.name, element.count, element.name
-            ),
-            Unreadable::Word(word) => {
-                let scalar = match property.kind {
-                    Kind::Scalar(scalar) | Kind::List(_, scalar) => scalar,
-                };
-                format!("{what}: property `{}` must be a {} number, got `{word}`", property.name, scalar.name())
-            }
-            Unreadable::Io(error) => format!("cannot read: {}", super::load::io_reason(&error)),
-        };
-        reading.error(None, message)
-    };
-    // One element's values, each handed to `keep` with its property.
-    let mut read_one = |element: &Element, index: u64, keep: &mut dyn FnMut(&Property, f64)| {
-        for property in &element.properties {
-            let fail = |problem| unreadable(element, index, property, problem);
-            match property.kind {
-                Kind::Scalar(scalar) => keep(property, values.value(scalar).map_err(fail)?),
-                Kind::List(count, item) => {
-                    let length = values.value(count).map_err(fail)?;
-                    if length < 0.0 {
-                        return Err(fail(Unreadable::Word(length.to_string())));
-                    }
-                    for _ in 0..length as u64 {
-                        values.value(item).map_err(fail)?;
-                    }
-                }
-            }
-        }
-        Ok(())
-    };
-    for element in before {
-        for index in 0..element.count {
-            read_one(element, index, &mut |_, _| {})?;
-        }
-    }
+    skip_elements(values, reading, before)?;
     for index in 0..vertex.count {
         let mut fields = DEFAULTS;
-        read_one(vertex, index, &mut |property, value| {
+        read_element(values, reading, vertex, index, &mut |property, value| {
             if let Some(field) = property.field {
                 fields[field as usize] = value;
             }
@@ -593,7 +596,139 @@ fn data(
     Ok(())
 }
 
+/// Reads past the data of `elements`.
+fn skip_elements(
+    values: &mut impl Values,
+    reading: &Reading,
+    elements: &[Element],
+) -> Result<(), SceneError> {
+    for element in elements {
+        for index in 0..element.count {
+            read_element(values, reading, element, index, &mut |_, _| {})?;
+        }
+    }
+    Ok(())
+}
+
+/// Element `index`'s values, each handed to `keep` with its property.
+fn read_element(
+    values: &mut impl Values,
+    reading: &Reading,
+    element: &Element,
+    index: u64,
+    keep: &mut dyn FnMut(&Property, f64),
+) -> Result<(), SceneError> {
+    for property in &element.properties {
+        let fail = |problem| unreadable(reading, element, index, property, problem);
+        match property.kind {
+            Kind::Scalar(scalar) => keep(property, values.value(scalar).map_err(fail)?),
+            Kind::List(count, item) => {
+                let length = values.value(count).map_err(fail)?;
+                if length < 0.0 {
+                    return Err(fail(Unreadable::Word(length.to_string())));
+                }
+                for _ in 0..length as u64 {
+                    values.value(item).map_err(fail)?;
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Vertices read per block by [`binary_vertices`], and per task of its parallel decoding.
+const BLOCK_VERTICES: usize = 1 << 16;
+const TASK_VERTICES: usize = 1 << 12;
+
+/// The vertices of a binary file whose vertex element has no list, so that every vertex is a
+/// record of the same bytes: read a block of records at a time, decoded and checked in
+/// parallel, with the error of the first bad vertex as the one-value reader would give it.
+fn binary_vertices(
+    input: &mut impl Read,
+    big_endian: bool,
+    reading: &Reading,
+    vertex: &Element,
+    spheres: &mut Vec<Sphere>,
+) -> Result<(), SceneError> {
+    // Where each property's value lies in a record, and the field it fills.
+    let mut layout = Vec::with_capacity(vertex.properties.len());
+    let mut record = 0;
+    for property in &vertex.properties {
+        let Kind::Scalar(scalar) = property.kind else {
+            unreachable!("only called for vertices without lists")
+        };
+        layout.push((record, scalar, property.field));
+        record += scalar.bytes();
+    }
+    let decode_vertex = |bytes: &[u8], index: u64| {
+        let mut fields = DEFAULTS;
+        for &(offset, scalar, field) in &layout {
+            if let Some(field) = field {
+                fields[field as usize] =
+                    decode(scalar, &bytes[offset..offset + scalar.bytes()], big_endian);
+            }
+        }
+        sphere(&fields, vertex, index, reading)
+    };
+    let mut block = vec![0u8; BLOCK_VERTICES.min(vertex.count as usize) * record];
+    let mut first = 0u64;
+    while first < vertex.count {
+        let vertices = (vertex.count - first).min(BLOCK_VERTICES as u64) as usize;
+        let block = &mut block[..vertices * record];
+        let filled = fill(input, block).map_err(|error| reading.io(&error))?;
+        let whole = filled / record;
+        let decoded: Vec<Result<Vec<Sphere>, SceneError>> = block[..whole * record]
+            .par_chunks(TASK_VERTICES * record)
+            .enumerate()
+            .map(|(task, bytes)| {
+                let start = first + (task * TASK_VERTICES) as u64;
+                bytes
+                    .chunks_exact(record)
+                    .zip(start..)
+                    .map(|(bytes, index)| decode_vertex(bytes, index))
+                    .collect()
+            })
+            .collect();
+        for task in decoded {
+            spheres.extend(task?);
+        }
+        if whole < vertices {
+            // The file ends inside this vertex: name the property it ends before.
+            let left = filled - whole * record;
+            let (_, property) = layout
+                .iter()
+                .zip(&vertex.properties)
+                .find(|((offset, scalar, _), _)| offset + scalar.bytes() > left)
+                .expect("a record ends with its last property");
+            return Err(unreadable(
+                reading,
+                vertex,
+                first + whole as u64,
+                property,
+                Unreadable::End,
+            ));
+        }
+        first += vertices as u64;
+    }
+    Ok(())
+}
+
+/// Reads into `buffer` until it is full or the input ends; how many bytes were read.
+fn fill(input: &mut impl Read, buffer: &mut [u8]) -> std::io::Result<usize> {
+    let mut filled = 0;
+    while filled < buffer.len() {
+        match input.read(&mut buffer[filled..]) {
+            Ok(0) => break,
+            Ok(read) => filled += read,
+            Err(error) if error.kind() == ErrorKind::Interrupted => {}
+            Err(error) => return Err(error),
+        }
+    }
+    Ok(filled)
+}
+
 /// The sphere of one vertex's fields, each checked as `[[spheres]]` checks it.
+#[inline]
 fn sphere(
     fields: &[f64; 9],
     vertex: &Element,
