@@ -52,8 +52,9 @@ pub struct RenderArgs {
     /// Tracing backend.
     #[arg(long, value_enum, default_value_t = BackendArg::Packet)]
     backend: BackendArg,
-    /// Acceleration structure: a BVH built per frame, the plain loop over every sphere, or
-    /// auto (the BVH for scenes of 16 spheres or more). The image is the same, byte for byte.
+    /// Acceleration structure: a BVH (built once per scene, refitted where spheres move), the
+    /// plain loop over every sphere, or auto (the BVH for scenes of 16 spheres or more). The
+    /// image is the same, byte for byte.
     #[arg(long, value_enum, default_value_t = AccelArg::Auto)]
     accel: AccelArg,
     /// Output variables to add as EXR channels, from the ray through each pixel's point:

@@ -55,7 +55,8 @@ impl Backend {
 pub enum Accel {
     /// The BVH from [`Accel::AUTO_MIN_SPHERES`] spheres up, the plain loop below.
     Auto,
-    /// A bounding volume hierarchy, built once per frame.
+    /// A bounding volume hierarchy: built once per render, or once per scene of a batch and
+    /// refitted from frame to frame where spheres move.
     Bvh,
     /// Every ray tests every sphere, in scene order.
     None,
