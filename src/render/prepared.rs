@@ -143,11 +143,6 @@ impl<'a> Prepared<'a> {
         updated
     }
 
-    /// The animation this prepares.
-    pub fn animation(&self) -> &'a Animation {
-        self.animation
-    }
-
     /// [`Prepared::update`] to the frame whose sphere files `read` holds, read ahead (on
     /// another thread while the last frame traced). Gives back `read`'s memory for the next.
     pub fn update_from(
