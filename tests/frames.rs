@@ -173,6 +173,14 @@ fn render(dir: &Path, args: &[&str]) {
     assert!(output.status.success(), "{args:?}: {}", stderr(&output));
 }
 
+/// The records `--stats json` printed, one JSON object a line.
+fn records(output: &std::process::Output) -> Vec<serde_json::Value> {
+    let text = String::from_utf8_lossy(&output.stdout);
+    text.lines()
+        .map(|line| serde_json::from_str(line).unwrap())
+        .collect()
+}
+
 fn read(path: &Path) -> Vec<u8> {
     std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
@@ -342,11 +350,7 @@ fn a_bad_frame_file_fails_its_frame_with_exit_3_and_keep_going_renders_the_rest(
             ["0.png", "1.png", "3.png", "4.png"],
             "{case}"
         );
-        let records: Vec<serde_json::Value> = String::from_utf8(output.stdout)
-            .unwrap()
-            .lines()
-            .map(|line| serde_json::from_str(line).unwrap())
-            .collect();
+        let records = records(&output);
         let failed: Vec<&serde_json::Value> = records
             .iter()
             .filter(|record| record["status"] == "failed")
@@ -421,10 +425,8 @@ fn each_rendered_record_says_where_its_time_went() {
     ];
     let output = raypack(&args, dir);
     assert!(output.status.success(), "{}", stderr(&output));
-    let text = String::from_utf8(output.stdout.clone()).unwrap();
     let mut frames = 0;
-    for line in text.lines() {
-        let record: serde_json::Value = serde_json::from_str(line).unwrap();
+    for record in records(&output) {
         assert_eq!(record["status"], "rendered");
         let seconds = |key: &str| {
             let value = record[key].as_f64();
