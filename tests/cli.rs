@@ -1,11 +1,9 @@
 //! The `raypack` binary as scripts see it: exit codes, messages, files written or not.
 
-mod common;
-
 use std::path::Path;
 use std::process::{Command, Output};
 
-use common::{files_in, raypack, stderr};
+use crate::common::{files_in, raypack, stderr};
 
 const SMALL_SCENE: &str = "[render]\nwidth = 20\nheight = 10\n\n[[spheres]]\ncenter = [0, 0, 3]\n\
 radius = 1\ncolor = [255, 0, 0]\n\n[[lights]]\ntype = \"ambient\"\nintensity = 1\n";

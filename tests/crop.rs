@@ -1,10 +1,8 @@
 //! `--crop`: a region of the image, traced alone, is that region of the whole image.
 
-mod common;
-
 use std::path::Path;
 
-use common::{files_in, raypack, stderr};
+use crate::common::{files_in, raypack, stderr};
 use raypack::film::exr::read_exr;
 use raypack::film::read_image;
 

@@ -1,11 +1,9 @@
 //! EXR output end to end: the files `raypack render` writes, read back by `raypack diff` and
 //! by the library, against the PNG of the same render.
 
-mod common;
-
 use std::path::Path;
 
-use common::{files_in, raypack, stderr};
+use crate::common::{files_in, raypack, stderr};
 use raypack::film::exr::{read_exr, Samples};
 
 const BOOK: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/book");

@@ -6,11 +6,9 @@
 //! rendered in a process of its own, on both backends, with the tree and without, whole or in
 //! shards. Bad frame files fail their frame alone, with exit 3.
 
-mod common;
-
 use std::path::Path;
 
-use common::{files_in, raypack, stderr};
+use crate::common::{files_in, raypack, stderr};
 
 const FRAMES: u32 = 6;
 

@@ -4,14 +4,12 @@
 //! and from PLY, and generate gives the same bytes for the same arguments and writes the
 //! samples per pixel it is given.
 
-mod common;
-
 use glam::Vec3;
 use raypack::scene::{load, load_scene, Sphere};
 
 use std::time::Duration;
 
-use common::{files_in, raypack, raypack_within, stderr};
+use crate::common::{files_in, raypack, raypack_within, stderr};
 
 /// A scene file that takes its spheres from `path`, with one ambient light.
 fn scene_with(path: &str) -> String {
