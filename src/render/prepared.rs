@@ -18,6 +18,8 @@
 
 use std::time::{Duration, Instant};
 
+use rayon::prelude::*;
+
 use super::{trace_frame, Accel, AccelStats, Backend, Progress, RenderOptions, Rendered};
 use crate::accel::{ray_origin_bounds, Aabb, BuildOptions, Bvh, Placement};
 use crate::error::SceneError;
@@ -109,7 +111,16 @@ impl<'a> Prepared<'a> {
         accel: Accel,
         backend: Backend,
     ) -> Prepared<'a> {
-        let scene = animation.scene().clone().with_overrides(&overrides);
+        let source = animation.scene();
+        // The spheres copied in parallel: copying 10^7 of them (400 MB, every page faulted in)
+        // on one thread took 0.35 s, on two 0.21 s.
+        let scene = Scene {
+            render: source.render.clone(),
+            camera: source.camera,
+            spheres: source.spheres.par_iter().copied().collect(),
+            lights: source.lights.clone(),
+        }
+        .with_overrides(&overrides);
         let (low, high) = animation.keyed_bounds();
         let keyed_origins = ray_origin_bounds(&scene.spheres, scene.camera.position).union(Aabb {
             min: low,

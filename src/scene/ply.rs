@@ -12,6 +12,7 @@
 use std::fs::File;
 use std::io::{BufRead, BufReader, ErrorKind, Read};
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -667,13 +668,24 @@ fn read_element(
     Ok(())
 }
 
-/// Vertices read per block by [`binary_vertices`], and per task of its parallel decoding.
+/// Vertices read per block by [`binary_vertices`], and the fewest a task of its parallel
+/// decoding takes.
 const BLOCK_VERTICES: usize = 1 << 16;
-const TASK_VERTICES: usize = 1 << 12;
+const TASK_VERTICES: usize = 1 << 10;
+
+/// What a bad vertex is decoded to until its error is taken (nothing keeps it).
+const UNREAD: Sphere = Sphere {
+    center: Vec3::ZERO,
+    radius: 0.0,
+    color: Vec3::ZERO,
+    specular: None,
+    reflective: 0.0,
+};
 
 /// The vertices of a binary file whose vertex element has no list, so that every vertex is a
 /// record of the same bytes: read a block of records at a time, decoded and checked in
-/// parallel, with the error of the first bad vertex as the one-value reader would give it.
+/// parallel straight into `spheres`, with the error of the first bad vertex as the one-value
+/// reader would give it.
 fn binary_vertices(
     input: &mut impl Read,
     big_endian: bool,
@@ -708,20 +720,28 @@ fn binary_vertices(
         let block = &mut block[..vertices * record];
         let filled = fill(input, block).map_err(|error| reading.io(&error))?;
         let whole = filled / record;
-        let decoded: Vec<Result<Vec<Sphere>, SceneError>> = block[..whole * record]
-            .par_chunks(TASK_VERTICES * record)
-            .enumerate()
-            .map(|(task, bytes)| {
-                let start = first + (task * TASK_VERTICES) as u64;
-                bytes
-                    .chunks_exact(record)
-                    .zip(start..)
-                    .map(|(bytes, index)| decode_vertex(bytes, index))
-                    .collect()
-            })
-            .collect();
-        for task in decoded {
-            spheres.extend(task?);
+        let records = &block[..whole * record];
+        // Written in place, in parallel (the vector has room for every vertex); a bad vertex
+        // only notes its index, and the first one's error is made again afterwards.
+        let first_bad = AtomicU64::new(u64::MAX);
+        spheres.par_extend(
+            records
+                .par_chunks_exact(record)
+                .with_min_len(TASK_VERTICES)
+                .enumerate()
+                .map(|(at, bytes)| {
+                    let index = first + at as u64;
+                    decode_vertex(bytes, index).unwrap_or_else(|_| {
+                        first_bad.fetch_min(index, Ordering::Relaxed);
+                        UNREAD
+                    })
+                }),
+        );
+        let bad = first_bad.into_inner();
+        if bad != u64::MAX {
+            let at = (bad - first) as usize * record;
+            let error = decode_vertex(&records[at..at + record], bad);
+            return Err(error.expect_err("a vertex decodes the same every time"));
         }
         if whole < vertices {
             // The file ends inside this vertex: name the property it ends before.
