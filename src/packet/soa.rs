@@ -93,6 +93,20 @@ fn camera_offset(camera: Vec3, center: Vec3, radius: f32) -> f32 {
     offset_c_n(Vec3xN::splat(camera), center, radius).to_array()[0]
 }
 
+/// How far ahead in the tree's order [`SpheresN::lay_out`] asks for spheres: the order is a
+/// random walk through the scene's, so nearly every sphere is a cache miss, and a dozen or so in
+/// flight at once hide most of their latency.
+const PREFETCH_AHEAD: usize = 16;
+
+/// Asks the cache for `value` without waiting for it.
+#[inline(always)]
+fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    safe_arch::prefetch_t0(value);
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
+}
+
 impl SpheresN {
     /// The spheres of `scene`, their intersection constants in the order `order` lists them
     /// (a tree's leaf order, `Bvh::order`).
@@ -112,7 +126,13 @@ impl SpheresN {
         let spheres = &scene.spheres;
         order
             .par_iter()
-            .map(|&id| SphereConstants::of(&spheres[id as usize], id, camera))
+            .enumerate()
+            .map(|(slot, &id)| {
+                if let Some(&ahead) = order.get(slot + PREFETCH_AHEAD) {
+                    prefetch(&spheres[ahead as usize]);
+                }
+                SphereConstants::of(&spheres[id as usize], id, camera)
+            })
             .collect_into_vec(&mut self.constants);
         spheres
             .par_iter()
