@@ -575,9 +575,13 @@ fn partition(
 ) -> (usize, Extent, Extent) {
     let mut front = 0;
     for i in 0..boxes.len() {
-        let left = goes_left(&boxes[i]);
-        boxes.swap(front, i);
-        indices.swap(front, i);
+        let (sphere, index) = (boxes[i], indices[i]);
+        let left = goes_left(&sphere);
+        // The swap written out: through `swap`, each box went by way of the stack.
+        boxes[i] = boxes[front];
+        indices[i] = indices[front];
+        boxes[front] = sphere;
+        indices[front] = index;
         front += usize::from(left);
     }
     let (left, right) = boxes.split_at(front);
