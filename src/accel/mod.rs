@@ -44,6 +44,38 @@ use glam::{DVec3, Vec3};
 
 use crate::scene::Sphere;
 
+/// What a traversal counts as it goes: the boxes it tests and the spheres it tests. The
+/// renderers count nothing (`()`, whose calls compile to nothing); `raypack bench` counts into
+/// [`Visits`], to show why a scene of each size traces at its rate. A packet's test counts once,
+/// whatever its lanes.
+pub trait Tally {
+    fn boxes(&mut self, count: u64);
+    fn spheres(&mut self, count: u64);
+}
+
+impl Tally for () {
+    #[inline(always)]
+    fn boxes(&mut self, _: u64) {}
+    #[inline(always)]
+    fn spheres(&mut self, _: u64) {}
+}
+
+/// Box and sphere tests, added up.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Visits {
+    pub boxes: u64,
+    pub spheres: u64,
+}
+
+impl Tally for Visits {
+    fn boxes(&mut self, count: u64) {
+        self.boxes += count;
+    }
+    fn spheres(&mut self, count: u64) {
+        self.spheres += count;
+    }
+}
+
 /// An axis-aligned box. [`Aabb::EMPTY`] (min +inf, max -inf) is the identity of [`Aabb::union`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Aabb {

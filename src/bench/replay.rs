@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use super::progress::Progress;
 use super::{Config, Rays, Summary};
-use crate::accel::Bvh;
+use crate::accel::{Bvh, Visits};
 use crate::packet::lanes::{MaskN, LANES};
 use crate::packet::{GeometryN, ObserverN, PacketBackend, RayN, SpheresN};
 use crate::render::{Accel, PrimaryRays};
@@ -150,6 +150,57 @@ pub fn packet_hits(kind: RayKind, packets: &[RayN], geometry: &GeometryN) -> u64
     black_box(hits)
 }
 
+/// The box and sphere tests the scalar geometry makes for `rays` (see [`scalar_hits`]).
+pub fn scalar_visits(kind: RayKind, rays: &[Ray], geometry: &Geometry) -> Visits {
+    let mut visits = Visits::default();
+    for ray in rays {
+        match kind {
+            RayKind::Shadow => {
+                geometry.occluded_tallied(ray, &mut visits);
+            }
+            RayKind::Primary | RayKind::Reflection => {
+                geometry.closest_hit_tallied(ray, &mut visits);
+            }
+        }
+    }
+    visits
+}
+
+/// The box and sphere tests the packet geometry makes for `packets` (see [`packet_hits`]),
+/// each test of a packet counted once.
+pub fn packet_visits(kind: RayKind, packets: &[RayN], geometry: &GeometryN) -> Visits {
+    let mut visits = Visits::default();
+    let mut last_blocker = 0;
+    for ray in packets {
+        match kind {
+            RayKind::Shadow => {
+                geometry.occluded_n_tallied(ray, &mut last_blocker, &mut visits);
+            }
+            RayKind::Primary | RayKind::Reflection => {
+                geometry.closest_hit_n_tallied(ray, &mut visits);
+            }
+        }
+    }
+    visits
+}
+
+/// Tests per ray (scalar) or per packet (packet), from a count over `of` of them.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TestsPer {
+    pub boxes: f64,
+    pub spheres: f64,
+}
+
+impl TestsPer {
+    fn of(visits: Visits, of: usize) -> TestsPer {
+        let of = of.max(1) as f64;
+        TestsPer {
+            boxes: visits.boxes as f64 / of,
+            spheres: visits.spheres as f64 / of,
+        }
+    }
+}
+
 /// `pass` timed: its seconds and its result.
 fn time(pass: impl FnOnce() -> u64) -> (f64, u64) {
     let start = Instant::now();
@@ -172,6 +223,10 @@ pub struct KindTiming {
     pub packet: Summary,
     /// Packet Mrays/s over scalar Mrays/s (median times).
     pub speedup: f64,
+    /// The scalar geometry's box and sphere tests per ray.
+    pub scalar_tests_per_ray: TestsPer,
+    /// The packet geometry's box and sphere tests per packet (a test of 8 or 16 lanes is one).
+    pub packet_tests_per_packet: TestsPer,
 }
 
 /// The trace-only figures of one frame, on one thread.
@@ -237,7 +292,11 @@ pub fn replay(
             Summary::of(&seconds[0], rays),
             Summary::of(&seconds[1], rays),
         ) {
+            let scalar_tests = scalar_visits(kind, recording.rays(kind), &geometry);
+            let packet_tests = packet_visits(kind, &packed, &geometry_n);
             kinds.push(KindTiming {
+                scalar_tests_per_ray: TestsPer::of(scalar_tests, rays as usize),
+                packet_tests_per_packet: TestsPer::of(packet_tests, packed.len()),
                 kind: kind.name(),
                 rays,
                 hits: hits[0],
@@ -259,8 +318,10 @@ pub fn replay(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accel::BuildOptions;
     use crate::render::{self, Accel, Backend, RenderOptions};
-    use crate::scene::{book, random::random_scene, RenderOverrides};
+    use crate::scene::{book, random::random_scene, RenderOverrides, Sphere};
+    use glam::Vec3;
 
     #[test]
     fn the_recording_has_the_rays_the_renderer_counts() {
@@ -334,6 +395,70 @@ mod tests {
             let packets = recording.packet_counts[kind as usize] as usize;
             assert!(recording.rays(kind).len() <= LANES * packets, "{kind:?}");
             assert_eq!(recording.rays(kind).is_empty(), packets == 0, "{kind:?}");
+        }
+    }
+
+    #[test]
+    fn tests_are_counted_as_solved_by_hand() {
+        // Two unit spheres 100 apart, and rays from the origin straight at the first, which
+        // pass far from the second's box.
+        let mut scene = book::reflections();
+        scene.camera.position = Vec3::ZERO;
+        let sphere = |x: f32| Sphere {
+            center: Vec3::new(x, 0.0, 10.0),
+            radius: 1.0,
+            color: Vec3::ONE,
+            specular: None,
+            reflective: 0.0,
+        };
+        scene.spheres = vec![sphere(0.0), sphere(100.0)];
+        let ray = Ray {
+            origin: Vec3::ZERO,
+            direction: Vec3::Z,
+            t_min: 0.001,
+            t_max: f32::INFINITY,
+            origin_sphere: None,
+        };
+        let packet = RayN::from([ray; LANES]);
+        let linear = Bvh::linear(&scene.spheres);
+        let options = BuildOptions {
+            max_leaf: 1,
+            bins: 16,
+        };
+        let split = Bvh::build(&scene.spheres, Vec3::ZERO, &options);
+        assert_eq!(split.nodes.len(), 3, "a root and a leaf for each sphere");
+        let visits = |boxes, spheres| Visits { boxes, spheres };
+        // Closest hit: the plain loop tests both spheres and no box; the tree tests the root's
+        // two children and only the first sphere, the one leaf entered. The shadow test, given
+        // the second sphere's position as its first guess: that sphere, then the first (and on
+        // the tree, the two boxes); the scalar test has no guess, and stops at the first.
+        for (bvh, closest, shadow_scalar, shadow_packet) in [
+            (&linear, visits(0, 2), visits(0, 1), visits(0, 2)),
+            (&split, visits(2, 1), visits(2, 1), visits(2, 2)),
+        ] {
+            let geometry = Geometry::new(&scene.spheres, bvh);
+            let spheres_n = SpheresN::new(&scene, &bvh.order);
+            let geometry_n = GeometryN::new(&spheres_n, bvh);
+            let mut counted = Visits::default();
+            assert_eq!(
+                geometry
+                    .closest_hit_tallied(&ray, &mut counted)
+                    .map(|hit| hit.sphere),
+                Some(0)
+            );
+            assert_eq!(counted, closest, "scalar closest hit");
+            let mut counted = Visits::default();
+            let hit = geometry_n.closest_hit_n_tallied(&packet, &mut counted);
+            assert_eq!(hit.mask().count(), LANES as u64);
+            assert_eq!(counted, closest, "packet closest hit");
+            let mut counted = Visits::default();
+            assert!(geometry.occluded_tallied(&ray, &mut counted));
+            assert_eq!(counted, shadow_scalar, "scalar shadow");
+            let mut counted = Visits::default();
+            let mut first = bvh.order.iter().position(|&s| s == 1).unwrap();
+            let blocked = geometry_n.occluded_n_tallied(&packet, &mut first, &mut counted);
+            assert_eq!(blocked.count(), LANES as u64);
+            assert_eq!(counted, shadow_packet, "packet shadow");
         }
     }
 

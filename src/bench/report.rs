@@ -73,6 +73,28 @@ pub fn render(report: &Report) -> String {
             ]);
         }
         out.push_str(&table.render());
+        out.push_str(
+            "\nTests made for those rays: box and sphere tests per ray by the scalar geometry, \
+             per packet by the packet geometry (a test serves all its lanes):\n\n",
+        );
+        let mut table = Table::new(&[
+            "rays",
+            "scalar boxes/ray",
+            "scalar spheres/ray",
+            "packet boxes/packet",
+            "packet spheres/packet",
+        ]);
+        for kind in &replay.kinds {
+            let (scalar, packet) = (kind.scalar_tests_per_ray, kind.packet_tests_per_packet);
+            table.row(vec![
+                kind.kind.to_string(),
+                format!("{:.1}", scalar.boxes),
+                format!("{:.1}", scalar.spheres),
+                format!("{:.1}", packet.boxes),
+                format!("{:.1}", packet.spheres),
+            ]);
+        }
+        out.push_str(&table.render());
     }
     for sweep in &report.sweeps {
         out.push_str(&sweep_table(sweep));

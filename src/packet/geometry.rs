@@ -16,7 +16,7 @@ use super::intersect::{direction_scale_n, intersect_ray_sphere_n};
 use super::lanes::{id_below, F32xN, MaskN, U32xN, Vec3xN};
 use super::ray::{HitN, RayN, NO_SPHERE};
 use super::soa::SpheresN;
-use crate::accel::{Bvh, Node, MAX_DEPTH};
+use crate::accel::{Bvh, Node, Tally, MAX_DEPTH};
 use crate::scalar::geometry::ROBUST_EXIT;
 
 /// The spheres of a scene, in the packet layout, and a tree over them.
@@ -37,23 +37,30 @@ impl<'a> GeometryN<'a> {
     /// the lower index of equally near ones.
     #[inline(always)]
     pub fn closest_hit_n(&self, ray: &RayN) -> HitN {
+        self.closest_hit_n_tallied(ray, &mut ())
+    }
+
+    /// [`GeometryN::closest_hit_n`], counting its tests into `tally`.
+    #[inline(always)]
+    pub fn closest_hit_n_tallied(&self, ray: &RayN, tally: &mut impl Tally) -> HitN {
         // A tree of one leaf holds its spheres in scene order (a build permutes them only to
         // split), and in index order a strictly closer root is the whole rule. The two cases
         // are separate loops, so the sphere loop does not ask which one it is in at every root.
         if self.bvh.nodes.len() == 1 {
-            self.closest_hit_in_n::<true>(ray)
+            self.closest_hit_in_n::<true>(ray, tally)
         } else {
-            self.closest_hit_in_n::<false>(ray)
+            self.closest_hit_in_n::<false>(ray, tally)
         }
     }
 
     /// [`GeometryN::closest_hit_n`] in a tree of one leaf (`ONE_LEAF`) or of several.
     #[inline(always)]
-    fn closest_hit_in_n<const ONE_LEAF: bool>(&self, ray: &RayN) -> HitN {
+    fn closest_hit_in_n<const ONE_LEAF: bool>(&self, ray: &RayN, tally: &mut impl Tally) -> HitN {
         let scale = direction_scale_n(ray.direction);
         let mut closest_sphere = U32xN::splat(NO_SPHERE);
         let mut closest_t = ray.t_max;
-        self.traverse_n(ray, ray.active, |leaf, lanes| {
+        self.traverse_n(ray, ray.active, tally, |leaf, lanes, tally| {
+            tally.spheres(leaf.len() as u64);
             for sphere in &self.spheres.constants[leaf] {
                 let Some((hit, t1, t2)) = intersect_ray_sphere_n(ray, scale, sphere, lanes) else {
                     continue;
@@ -86,6 +93,17 @@ impl<'a> GeometryN<'a> {
     /// one test.
     #[inline(always)]
     pub fn occluded_n(&self, ray: &RayN, first: &mut usize) -> MaskN {
+        self.occluded_n_tallied(ray, first, &mut ())
+    }
+
+    /// [`GeometryN::occluded_n`], counting its tests into `tally`.
+    #[inline(always)]
+    pub fn occluded_n_tallied(
+        &self,
+        ray: &RayN,
+        first: &mut usize,
+        tally: &mut impl Tally,
+    ) -> MaskN {
         let scale = direction_scale_n(ray.direction);
         let constants = &self.spheres.constants;
         let hint = *first;
@@ -106,15 +124,17 @@ impl<'a> GeometryN<'a> {
             }
         };
         if hint < constants.len() {
+            tally.spheres(1);
             test(hint, ray.active, &mut blocked);
         }
         let searching = ray.active & !blocked;
         if !searching.any() {
             return blocked;
         }
-        self.traverse_n(ray, searching, |leaf, lanes| {
+        self.traverse_n(ray, searching, tally, |leaf, lanes, tally| {
             for position in leaf {
                 if position != hint {
+                    tally.spheres(1);
                     test(position, lanes & !blocked, &mut blocked);
                 }
             }
@@ -133,13 +153,15 @@ impl<'a> GeometryN<'a> {
     /// do; `leaf` returns the lanes still searching and their new limits, or `Break` to stop.
     /// The lanes `searching` search at first, up to `t_max`. A tree that is a single leaf is the
     /// plain loop: no box is tested. The closest-hit order rule needs ties compared only across
-    /// leaves, so [`GeometryN::closest_hit_n`] skips that compare for a single leaf.
+    /// leaves, so [`GeometryN::closest_hit_n`] skips that compare for a single leaf. Box tests
+    /// are counted into `tally`; `leaf` is handed it to count its sphere tests.
     #[inline(always)]
-    fn traverse_n(
+    fn traverse_n<T: Tally>(
         &self,
         ray: &RayN,
         searching: MaskN,
-        mut leaf: impl FnMut(Range<usize>, MaskN) -> ControlFlow<(), (MaskN, F32xN)>,
+        tally: &mut T,
+        mut leaf: impl FnMut(Range<usize>, MaskN, &mut T) -> ControlFlow<(), (MaskN, F32xN)>,
     ) {
         let nodes = &self.bvh.nodes;
         let Some(mut node) = nodes.first() else {
@@ -154,13 +176,14 @@ impl<'a> GeometryN<'a> {
         let mut pending = ArrayVec::<(u32, MaskN, F32xN), MAX_DEPTH>::new();
         loop {
             if node.is_leaf() {
-                match leaf(node.spheres(), lanes) {
+                match leaf(node.spheres(), lanes, tally) {
                     ControlFlow::Break(()) => return,
                     ControlFlow::Continue(still) => (searching, limit) = still,
                 }
             } else {
                 let probe = probe.get_or_insert_with(|| BoxProbeN::new(ray));
                 let left = node.first as usize;
+                tally.boxes(2);
                 let (left_lanes, left_entry) = probe.entry(&nodes[left], searching, limit);
                 let (right_lanes, right_entry) = probe.entry(&nodes[left + 1], searching, limit);
                 let next = match (left_lanes.any(), right_lanes.any()) {

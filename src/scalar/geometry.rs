@@ -19,7 +19,7 @@ use glam::Vec3;
 
 use super::intersect::{direction_scale, intersect_ray_sphere};
 use super::ray::{Hit, Ray};
-use crate::accel::{Bvh, Node, MAX_DEPTH};
+use crate::accel::{Bvh, Node, Tally, MAX_DEPTH};
 use crate::scene::Sphere;
 
 /// `1 + 2 gamma(3)` rounded up (Ize 2013; pbrt-v4's `Bounds3::IntersectP`): a slab exit distance
@@ -48,9 +48,16 @@ impl<'a> Geometry<'a> {
     /// ClosestIntersection: the nearest sphere the ray hits within `(t_min, t_max)`, the lower
     /// index of equally near ones.
     pub fn closest_hit(&self, ray: &Ray) -> Option<Hit> {
+        self.closest_hit_tallied(ray, &mut ())
+    }
+
+    /// [`Geometry::closest_hit`], counting its tests into `tally`.
+    #[inline]
+    pub fn closest_hit_tallied(&self, ray: &Ray, tally: &mut impl Tally) -> Option<Hit> {
         let scale = direction_scale(ray.direction);
         let mut closest: Option<Hit> = None;
-        self.traverse(ray, |leaf| {
+        self.traverse(ray, tally, |leaf, tally| {
+            tally.spheres(leaf.len() as u64);
             for &index in &self.bvh.order[leaf] {
                 let sphere = self.sphere(index);
                 let Some((t1, t2)) = intersect_ray_sphere(ray, scale, sphere, index) else {
@@ -74,14 +81,23 @@ impl<'a> Geometry<'a> {
     /// Whether anything blocks the ray within `(t_min, t_max)`: the shadow test. The book asks
     /// ClosestIntersection; any hit gives the same answer, so this stops at the first.
     pub fn occluded(&self, ray: &Ray) -> bool {
+        self.occluded_tallied(ray, &mut ())
+    }
+
+    /// [`Geometry::occluded`], counting its tests into `tally`.
+    #[inline]
+    pub fn occluded_tallied(&self, ray: &Ray, tally: &mut impl Tally) -> bool {
         let scale = direction_scale(ray.direction);
         let blocks = |&index: &u32| {
             intersect_ray_sphere(ray, scale, self.sphere(index), index)
                 .is_some_and(|(t1, t2)| [t1, t2].iter().any(|&t| ray.t_min < t && t < ray.t_max))
         };
         let mut blocked = false;
-        self.traverse(ray, |leaf| {
-            blocked = self.bvh.order[leaf].iter().any(blocks);
+        self.traverse(ray, tally, |leaf, tally| {
+            let order = &self.bvh.order[leaf];
+            let tested = order.iter().position(blocks);
+            tally.spheres(tested.map_or(order.len(), |at| at + 1) as u64);
+            blocked = tested.is_some();
             if blocked {
                 ControlFlow::Break(())
             } else {
@@ -96,8 +112,14 @@ impl<'a> Geometry<'a> {
     /// boxes first. `leaf` returns the new limit (the
     /// best `t` so far), or `Break` to stop. A tree that is a single leaf is the plain loop: no
     /// box is tested.
+    /// Box tests are counted into `tally`; `leaf` is handed it to count its sphere tests.
     #[inline]
-    fn traverse(&self, ray: &Ray, mut leaf: impl FnMut(Range<usize>) -> ControlFlow<(), f32>) {
+    fn traverse<T: Tally>(
+        &self,
+        ray: &Ray,
+        tally: &mut T,
+        mut leaf: impl FnMut(Range<usize>, &mut T) -> ControlFlow<(), f32>,
+    ) {
         let nodes = &self.bvh.nodes;
         let Some(mut node) = nodes.first() else {
             return;
@@ -110,13 +132,14 @@ impl<'a> Geometry<'a> {
         let mut pending = ArrayVec::<(u32, f32), MAX_DEPTH>::new();
         loop {
             if node.is_leaf() {
-                match leaf(node.spheres()) {
+                match leaf(node.spheres(), tally) {
                     ControlFlow::Break(()) => return,
                     ControlFlow::Continue(new_limit) => limit = new_limit,
                 }
             } else {
                 let probe = probe.get_or_insert_with(|| BoxProbe::new(ray));
                 let left = node.first as usize;
+                tally.boxes(2);
                 let entries = (
                     probe.entry(&nodes[left], limit),
                     probe.entry(&nodes[left + 1], limit),
