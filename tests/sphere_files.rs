@@ -177,6 +177,9 @@ fn a_large_binary_file_loads_every_vertex_and_names_its_first_bad_one() {
     assert_refused(Some(&bad), &["vertex 70000: y must be a finite number"]);
     let bad = many_vertices(count, &[(299_999, 0, f32::NAN), (200_001, 3, -1.0)]);
     assert_refused(Some(&bad), &["vertex 200001: radius must be > 0, got -1"]);
+    // Two in one block, decoded by different tasks: the lower one, though listed second.
+    let bad = many_vertices(count, &[(130_000, 1, f32::NAN), (66_000, 3, -2.0)]);
+    assert_refused(Some(&bad), &["vertex 66000: radius must be > 0, got -2"]);
 }
 
 #[test]

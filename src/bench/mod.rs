@@ -389,8 +389,9 @@ impl Plan {
         let rounds = (self.config.warmup + self.config.runs) as u64;
         let series: u64 = schedule.lineups.iter().map(|l| l.runs.len() as u64).sum();
         let frames = series * self.config.threads.len() as u64 * rounds;
+        // Each ray kind through each backend: the rounds, then one pass counting tests.
         let replay = match self.replayed(schedule.lineups.first()) {
-            Some(_) => 3 * rounds * 2,
+            Some(_) => 3 * (rounds + 1) * 2,
             None => 0,
         };
         frames + replay
@@ -436,9 +437,10 @@ impl Plan {
             seconds += rounds * parallel * frames.sum::<f64>();
         }
         if let Some(accel) = self.replayed(lineups.first()) {
-            // Recording walks the frame once; replay traces it without shading.
+            // Recording walks the frame once; replay traces it without shading, in the rounds
+            // and once more counting tests.
             let through = lineups[0].runs.iter().filter(|(s, _)| s.accel == accel);
-            seconds += (1.0 + rounds) * through.map(|(_, frame)| frame.seconds()).sum::<f64>();
+            seconds += (2.0 + rounds) * through.map(|(_, frame)| frame.seconds()).sum::<f64>();
         }
         Ok(Schedule { lineups, seconds })
     }

@@ -292,8 +292,23 @@ pub fn replay(
             Summary::of(&seconds[0], rays),
             Summary::of(&seconds[1], rays),
         ) {
-            let scalar_tests = scalar_visits(kind, recording.rays(kind), &geometry);
-            let packet_tests = packet_visits(kind, &packed, &geometry_n);
+            let mut count = |side: &str, pass: &dyn Fn() -> Visits| {
+                let start = Instant::now();
+                let visits = pass();
+                let what = format!("count tests of {} rays, {side}", kind.name());
+                progress.step(&what, start.elapsed().as_secs_f64(), true);
+                visits
+            };
+            if stop.load(Ordering::Relaxed) {
+                break 'kinds;
+            }
+            let scalar_tests = count("scalar", &|| {
+                scalar_visits(kind, recording.rays(kind), &geometry)
+            });
+            if stop.load(Ordering::Relaxed) {
+                break 'kinds;
+            }
+            let packet_tests = count("packet", &|| packet_visits(kind, &packed, &geometry_n));
             kinds.push(KindTiming {
                 scalar_tests_per_ray: TestsPer::of(scalar_tests, rays as usize),
                 packet_tests_per_packet: TestsPer::of(packet_tests, packed.len()),

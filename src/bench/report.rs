@@ -73,6 +73,12 @@ pub fn render(report: &Report) -> String {
             ]);
         }
         out.push_str(&table.render());
+    }
+    if let Some(replay) = report
+        .replay
+        .as_ref()
+        .filter(|replay| !replay.kinds.is_empty())
+    {
         out.push_str(
             "\nTests made for those rays: box and sphere tests per ray by the scalar geometry, \
              per packet by the packet geometry (a test serves all its lanes):\n\n",

@@ -1,4 +1,5 @@
-//! SIMD lanes: the only file that imports `wide` (and `safe_arch`, for AVX-512's mask registers).
+//! SIMD lanes: the only file that imports `wide` (and `safe_arch`, for AVX-512's mask registers
+//! and the prefetch).
 //!
 //! The packet width follows the build's target. A build with AVX-512 (`-C
 //! target-cpu=x86-64-v4`, or `native` on an AVX-512 CPU) has 16 lanes, one 512-bit register
@@ -230,6 +231,15 @@ pub fn native_width() -> bool {
 }
 
 /// `magnitude` with the sign of `sign`, lane by lane (`f32::copysign`).
+/// Asks the cache for `value` without waiting for it.
+#[inline(always)]
+pub fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    safe_arch::prefetch_t0(value);
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
+}
+
 #[inline]
 pub fn copysign(magnitude: F32xN, sign: F32xN) -> F32xN {
     let sign_bit = F32xN::splat(-0.0);

@@ -11,7 +11,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::lanes::{gather_records, F32xN, F64x8, Vec3xN, F64_PARTS, LANES};
+use super::lanes::{self, gather_records, F32xN, F64x8, Vec3xN, F64_PARTS, LANES};
 use crate::scene::{Scene, Sphere};
 
 #[derive(Debug, Clone)]
@@ -98,15 +98,6 @@ fn camera_offset(camera: Vec3, center: Vec3, radius: f32) -> f32 {
 /// flight at once hide most of their latency.
 const PREFETCH_AHEAD: usize = 16;
 
-/// Asks the cache for `value` without waiting for it.
-#[inline(always)]
-fn prefetch<T>(value: &T) {
-    #[cfg(target_arch = "x86_64")]
-    safe_arch::prefetch_t0(value);
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = value;
-}
-
 impl SpheresN {
     /// The spheres of `scene`, their intersection constants in the order `order` lists them
     /// (a tree's leaf order, `Bvh::order`).
@@ -129,7 +120,7 @@ impl SpheresN {
             .enumerate()
             .map(|(slot, &id)| {
                 if let Some(&ahead) = order.get(slot + PREFETCH_AHEAD) {
-                    prefetch(&spheres[ahead as usize]);
+                    lanes::prefetch(&spheres[ahead as usize]);
                 }
                 SphereConstants::of(&spheres[id as usize], id, camera)
             })

@@ -12,7 +12,7 @@
 use std::fs::File;
 use std::io::{BufRead, BufReader, ErrorKind, Read};
 use std::path::Path;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -673,7 +673,7 @@ fn read_element(
 const BLOCK_VERTICES: usize = 1 << 16;
 const TASK_VERTICES: usize = 1 << 10;
 
-/// What a bad vertex is decoded to until its error is taken (nothing keeps it).
+/// What a bad vertex is decoded to until its block is taken back out.
 const UNREAD: Sphere = Sphere {
     center: Vec3::ZERO,
     radius: 0.0,
@@ -722,25 +722,27 @@ fn binary_vertices(
         let whole = filled / record;
         let records = &block[..whole * record];
         // Written in place, in parallel (the vector has room for every vertex); a bad vertex
-        // only notes its index, and the first one's error is made again afterwards.
-        let first_bad = AtomicU64::new(u64::MAX);
+        // only notes its place in the block, and the first one's error is made again
+        // afterwards, with the block's spheres taken back out.
+        let kept = spheres.len();
+        let first_bad = AtomicUsize::new(usize::MAX);
         spheres.par_extend(
             records
                 .par_chunks_exact(record)
                 .with_min_len(TASK_VERTICES)
                 .enumerate()
                 .map(|(at, bytes)| {
-                    let index = first + at as u64;
-                    decode_vertex(bytes, index).unwrap_or_else(|_| {
-                        first_bad.fetch_min(index, Ordering::Relaxed);
+                    decode_vertex(bytes, first + at as u64).unwrap_or_else(|_| {
+                        first_bad.fetch_min(at, Ordering::Relaxed);
                         UNREAD
                     })
                 }),
         );
         let bad = first_bad.into_inner();
-        if bad != u64::MAX {
-            let at = (bad - first) as usize * record;
-            let error = decode_vertex(&records[at..at + record], bad);
+        if bad != usize::MAX {
+            spheres.truncate(kept);
+            let bytes = &records[bad * record..(bad + 1) * record];
+            let error = decode_vertex(bytes, first + bad as u64);
             return Err(error.expect_err("a vertex decodes the same every time"));
         }
         if whole < vertices {
