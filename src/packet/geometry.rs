@@ -133,14 +133,9 @@ impl<'a> GeometryN<'a> {
         }
         self.traverse_n(ray, searching, tally, |leaf, lanes, tally| {
             for position in leaf {
-                let open = lanes & !blocked;
-                if !open.any() {
-                    // Every lane of this leaf is blocked: its other spheres can change nothing.
-                    break;
-                }
                 if position != hint {
                     tally.spheres(1);
-                    test(position, open, &mut blocked);
+                    test(position, lanes & !blocked, &mut blocked);
                 }
             }
             let searching = ray.active & !blocked;
