@@ -274,15 +274,21 @@ fn mask(bits: u32) -> MaskN {
 }
 
 /// The trees every lane check runs through: the plain loop, and a BVH with leaves of one
-/// sphere, so that even a handful of spheres makes a tree of several levels.
-fn trees(scene: &Scene) -> [(&'static str, Bvh); 2] {
+/// sphere, so that even a handful of spheres makes a tree of several levels. Each comes with the
+/// packet layout of its order, made once per scene: a layout is made on the thread pool, whose
+/// round trip costs more than the packets checked against it.
+fn trees(scene: &Scene) -> [(&'static str, Bvh, SpheresN); 2] {
     let options = BuildOptions {
         max_leaf: 1,
         ..BuildOptions::default()
     };
+    let laid_out = |name, bvh: Bvh| {
+        let spheres = SpheresN::new(scene, &bvh.order);
+        (name, bvh, spheres)
+    };
     [
-        ("plain loop", Bvh::linear(&scene.spheres)),
-        (
+        laid_out("plain loop", Bvh::linear(&scene.spheres)),
+        laid_out(
             "BVH",
             Bvh::build(&scene.spheres, scene.camera.position, &options),
         ),
@@ -309,7 +315,7 @@ struct Tally {
 fn check_packet(
     label: &str,
     scene: &Scene,
-    trees: &[(&'static str, Bvh)],
+    trees: &[(&'static str, Bvh, SpheresN)],
     rays: [Ray; LANES],
     active: u32,
     from_camera: bool,
@@ -317,11 +323,10 @@ fn check_packet(
 ) {
     let oracle = Bvh::linear(&scene.spheres);
     let oracle = Geometry::new(&scene.spheres, &oracle);
-    for (tree, bvh) in trees {
+    for (tree, bvh, spheres) in trees {
         let label = format!("{label}, {tree}");
         let scalar = Geometry::new(&scene.spheres, bvh);
-        let spheres = SpheresN::new(scene, &bvh.order);
-        let packet = GeometryN::new(&spheres, bvh);
+        let packet = GeometryN::new(spheres, bvh);
         check_lanes(&label, &oracle, &scalar, &packet, rays, active, from_camera);
     }
     for (lane, ray) in rays.iter().enumerate() {
