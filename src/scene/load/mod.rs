@@ -229,7 +229,7 @@ mod tests {
     /// with all before it, 5e9 comparisons), in both passes.
     #[test]
     fn names_and_keyframes_load_in_linear_work() {
-        // A quadratic lookup would make count^2 / 2 comparisons, 10^4 times the bound below.
+        // A quadratic lookup would make count^2 / 2 comparisons, 2500 times the bound below.
         let count = 20_000;
         let mut text = String::new();
         for i in 0..count {
