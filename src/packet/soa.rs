@@ -71,7 +71,7 @@ impl MaterialN {
 /// A sphere's shading record: centre, colour, Phong exponent (-1 = matte), reflectivity.
 fn material_record(sphere: &Sphere) -> [f32; 8] {
     let (c, k) = (sphere.center, sphere.color);
-    let specular = sphere.specular.unwrap_or(-1.0);
+    let specular = sphere.book_specular();
     [c.x, c.y, c.z, k.x, k.y, k.z, specular, sphere.reflective]
 }
 

@@ -171,7 +171,7 @@ impl SphereColumns<'_> {
         let color = vector("colors", self.colors, Some(&CHANNEL))?;
         let specular = match self.specular {
             Some(numbers) => scalar("specular", numbers, &SPECULAR)?,
-            None => -1.0,
+            None => Sphere::MATTE,
         };
         let reflective = match self.reflective {
             Some(numbers) => scalar("reflective", numbers, &REFLECTIVE)?,
@@ -181,7 +181,7 @@ impl SphereColumns<'_> {
             center,
             radius,
             color,
-            specular: (specular != -1.0).then_some(specular),
+            specular: Sphere::specular_from_book(specular),
             reflective,
         })
     }
@@ -235,7 +235,7 @@ mod tests {
                     .collect(),
                 radii: each(|s| vec![s.radius]),
                 colors: each(|s| s.color.to_array().to_vec()),
-                specular: each(|s| vec![s.specular.unwrap_or(-1.0)]),
+                specular: each(|s| vec![s.book_specular()]),
                 reflective: spheres.iter().map(|s| f64::from(s.reflective)).collect(),
             }
         }

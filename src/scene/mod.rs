@@ -97,6 +97,22 @@ pub struct Sphere {
     pub reflective: f32,
 }
 
+impl Sphere {
+    /// The Phong exponent of a matte sphere as the book, scene files, sphere files and arrays
+    /// write it.
+    pub const MATTE: f32 = -1.0;
+
+    /// A written exponent as [`Sphere::specular`] keeps it: `None` for [`Sphere::MATTE`].
+    pub fn specular_from_book(value: f32) -> Option<f32> {
+        (value != Sphere::MATTE).then_some(value)
+    }
+
+    /// [`Sphere::specular`] as the book writes it: [`Sphere::MATTE`] for a matte sphere.
+    pub fn book_specular(&self) -> f32 {
+        self.specular.unwrap_or(Sphere::MATTE)
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Light {
     Ambient {

@@ -135,7 +135,17 @@ const FIELDS: [(Field, &str); 9] = [
 ];
 
 /// What a field takes when the file has no property for it (SCENES.md).
-const DEFAULTS: [f64; 9] = [0.0, 0.0, 0.0, 0.0, 255.0, 255.0, 255.0, -1.0, 0.0];
+const DEFAULTS: [f64; 9] = [
+    0.0,
+    0.0,
+    0.0,
+    0.0,
+    255.0,
+    255.0,
+    255.0,
+    Sphere::MATTE as f64,
+    0.0,
+];
 
 #[derive(Debug, Clone, Copy)]
 enum Kind {
@@ -823,7 +833,7 @@ fn sphere(
         center,
         radius,
         color,
-        specular: (specular != -1.0).then_some(specular),
+        specular: Sphere::specular_from_book(specular),
         reflective,
     })
 }
@@ -862,7 +872,7 @@ pub fn write_spheres(spheres: &[Sphere], out: &mut impl std::io::Write) -> std::
                 record.extend_from_slice(&channel.to_le_bytes());
             }
         }
-        for value in [sphere.specular.unwrap_or(-1.0), sphere.reflective] {
+        for value in [sphere.book_specular(), sphere.reflective] {
             record.extend_from_slice(&value.to_le_bytes());
         }
         out.write_all(&record)?;

@@ -160,7 +160,7 @@ pub(in crate::scene) const CHANNEL: Rule = Rule {
     text: "must be from 0 to 255",
 };
 pub(in crate::scene) const SPECULAR: Rule = Rule {
-    allows: |specular| specular == -1.0 || specular >= 0.0,
+    allows: |specular| specular == Sphere::MATTE || specular >= 0.0,
     text: "must be -1 (matte) or a number >= 0",
 };
 pub(in crate::scene) const REFLECTIVE: Rule = Rule {
@@ -638,7 +638,7 @@ impl Checker<'_> {
             None => None,
             Some(value) => {
                 let specular = self.rule(value, &format!("{key}.specular"), &SPECULAR)?;
-                (specular != -1.0).then_some(specular)
+                Sphere::specular_from_book(specular)
             }
         };
         let reflective = match &sphere.reflective {
