@@ -1,9 +1,9 @@
 //! The binned SAH builder.
 //!
 //! Each node's spheres are binned by their box centres into `bins` equal slices of the centres'
-//! bounds along each axis (as many slices as spheres when they are fewer); the split plane is
-//! the bin boundary of least SAH cost (`area(left) * count(left) + area(right) *
-//! count(right)`) over the three axes. A node of at most `max_leaf` spheres is a leaf; a larger
+//! bounds along the axis on which those spread widest (as many slices as spheres when they are
+//! fewer); the split plane is the bin boundary of least SAH cost (`area(left) * count(left) +
+//! area(right) * count(right)`). A node of at most `max_leaf` spheres is a leaf; a larger
 //! one is always split, in the middle of its range when every centre is the same point and no
 //! plane can separate them, so no leaf ever holds more than `max_leaf`.
 //!
@@ -16,7 +16,6 @@
 
 use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
-use wide::f32x4;
 
 use super::{origin_reach, sphere_bounds, Aabb, BuildOptions, Bvh, Node, MAX_BINS, MAX_DEPTH};
 use crate::scene::Sphere;
@@ -201,44 +200,51 @@ fn pass<T: Send>(
     }
 }
 
-/// Maps box centres to bins: `bins` equal slices of the centres' bounds along each axis.
+/// Maps box centres to bins: `bins` equal slices of the centres' bounds along one axis.
 #[derive(Debug, Clone, Copy)]
 struct Binning {
-    origin: Vec3A,
-    /// Bins per unit length; 0 along an axis where every centre is the same.
-    scale: Vec3A,
+    axis: usize,
+    origin: f32,
+    /// Bins per unit length.
+    scale: f32,
     /// The last bin's index, as an f32.
-    last: Vec3A,
+    last: f32,
 }
 
 impl Binning {
-    fn new(centres: &Box3, bins: u32) -> Binning {
+    /// The binning along the axis on which the centres spread widest (the lower axis of equal
+    /// ones), or `None` when they are all one point.
+    fn new(centres: &Box3, bins: u32) -> Option<Binning> {
         let extent = centres.max - centres.min;
-        Binning {
-            origin: centres.min,
-            scale: Vec3A::select(
-                extent.cmpgt(Vec3A::ZERO),
-                Vec3A::splat(bins as f32) / extent,
-                Vec3A::ZERO,
-            ),
-            last: Vec3A::splat((bins - 1) as f32),
-        }
+        let axis = (0..3).fold(0, |widest, axis| {
+            if extent[axis] > extent[widest] {
+                axis
+            } else {
+                widest
+            }
+        });
+        (extent[axis] > 0.0).then(|| Binning {
+            axis,
+            origin: centres.min[axis],
+            scale: bins as f32 / extent[axis],
+            last: (bins - 1) as f32,
+        })
     }
 
-    /// The bin of `centre` along each axis: clamped to the bins in f32 (`max` first, which
-    /// turns a NaN from `0 * inf`, when the extent is tiny, into 0; the top face goes in the
-    /// last bin), then truncated in one SIMD conversion.
-    fn bins(&self, centre: Vec3A) -> [usize; 3] {
-        let slot = ((centre - self.origin) * self.scale)
-            .max(Vec3A::ZERO)
-            .min(self.last);
-        let [x, y, z, _] = f32x4::from_array([slot.x, slot.y, slot.z, 0.0])
-            .fast_trunc_int()
-            .to_array();
+    /// The bin of a sphere's box centre: clamped to the bins in f32 (`max` first, which turns
+    /// a NaN from `0 * inf`, when the extent is tiny, into 0; the top face goes in the last
+    /// bin), then truncated.
+    fn bin(&self, sphere: &Box3) -> usize {
+        let slot = (self.offset(sphere)).max(0.0).min(self.last);
         // Already below MAX_BINS; the mask tells the compiler so, which drops the bounds checks
         // of the binning loop.
-        let in_bins = |slot: i32| slot as usize & (MAX_BINS as usize - 1);
-        [in_bins(x), in_bins(y), in_bins(z)]
+        slot as usize & (MAX_BINS as usize - 1)
+    }
+
+    /// The centre's distance from the origin, in bins.
+    fn offset(&self, sphere: &Box3) -> f32 {
+        let centre = 0.5 * (sphere.min[self.axis] + sphere.max[self.axis]);
+        (centre - self.origin) * self.scale
     }
 }
 
@@ -256,18 +262,18 @@ impl Bin {
     };
 }
 
-/// The bins of each axis. One is reused for every node of a subtree: clearing `used` bins
-/// costs far less than making a new one for each of a million nodes.
+/// The bins of a node. One is reused for every node of a subtree: clearing `used` bins costs
+/// far less than making a new one for each of a million nodes.
 #[derive(Clone)]
 struct Bins {
-    axes: [[Bin; MAX_BINS as usize]; 3],
+    bins: [Bin; MAX_BINS as usize],
     used: usize,
 }
 
 impl Bins {
     fn new(used: u32) -> Box<Bins> {
         Box::new(Bins {
-            axes: [[Bin::EMPTY; MAX_BINS as usize]; 3],
+            bins: [Bin::EMPTY; MAX_BINS as usize],
             used: used as usize,
         })
     }
@@ -275,51 +281,41 @@ impl Bins {
     /// Empties the first `used` bins, the ones the next node bins into.
     fn clear(&mut self, used: usize) {
         self.used = used;
-        for bins in &mut self.axes {
-            bins[..used].fill(Bin::EMPTY);
-        }
+        self.bins[..used].fill(Bin::EMPTY);
     }
 
     fn add(&mut self, boxes: &[Box3], binning: &Binning) {
         for b in boxes {
-            for (bins, slot) in self.axes.iter_mut().zip(binning.bins(b.centre())) {
-                let bin = &mut bins[slot];
-                bin.bounds = bin.bounds.union(*b);
-                bin.count += 1;
-            }
+            let bin = &mut self.bins[binning.bin(b)];
+            bin.bounds = bin.bounds.union(*b);
+            bin.count += 1;
         }
     }
 
     fn merge(mut self: Box<Bins>, other: Box<Bins>) -> Box<Bins> {
         let used = self.used;
-        for (bins, others) in self.axes.iter_mut().zip(&other.axes) {
-            for (bin, other) in bins[..used].iter_mut().zip(others) {
-                bin.bounds = bin.bounds.union(other.bounds);
-                bin.count += other.count;
-            }
+        for (bin, other) in self.bins[..used].iter_mut().zip(&other.bins) {
+            bin.bounds = bin.bounds.union(other.bounds);
+            bin.count += other.count;
         }
         self
     }
 }
 
-/// A split plane: spheres whose centre's bin along `axis` is below `bin` go left.
+/// A split plane: spheres whose centre's bin is below `bin` go left.
 #[derive(Debug, Clone, Copy)]
 struct Plane {
-    axis: usize,
-    /// The binning's origin and scale along `axis`.
-    origin: f32,
-    scale: f32,
+    binning: Binning,
     bin: usize,
 }
 
 impl Plane {
-    /// Whether the sphere's bin along the axis ([`Binning::bins`]) is below `bin`, by the same
-    /// operations on one lane without the last two: for a whole `bin` from 1 to the last bin,
-    /// neither clamping `x >= 0` to the last bin nor truncating it changes whether it is below
-    /// `bin`. (`max` turns a NaN into 0 as it does there.)
+    /// Whether the sphere's bin ([`Binning::bin`]) is below `bin`, by the same operations
+    /// without the last two: for a whole `bin` from 1 to the last bin, neither clamping `x >=
+    /// 0` to the last bin nor truncating it changes whether it is below `bin`. (`max` turns a
+    /// NaN into 0 as it does there.)
     fn goes_left(&self, sphere: &Box3) -> bool {
-        let centre = 0.5 * (sphere.min[self.axis] + sphere.max[self.axis]);
-        ((centre - self.origin) * self.scale).max(0.0) < self.bin as f32
+        self.binning.offset(sphere).max(0.0) < self.bin as f32
     }
 }
 
@@ -506,15 +502,14 @@ impl Builder {
         Ok(spheres.split_at(mid, left, right))
     }
 
-    /// The bin boundary of least SAH cost over the axes along which the centres spread, or
-    /// `None` when they are all one point. Ties go to the lower axis, then the lower bin.
+    /// The bin boundary of least SAH cost along the axis on which the centres spread widest,
+    /// or `None` when they are all one point. Ties go to the lower bin. (Binning all three axes,
+    /// as this builder once did, costs three times the binning for trees that traced no faster
+    /// on fields of 10^6 spheres; the widest axis is Wald's 2007 choice.)
     fn best_plane(&self, boxes: &[Box3], extent: &Extent, bins: &mut Box<Bins>) -> Option<Plane> {
         // A node of few spheres gets as many bins as spheres: more could only be empty.
         let used = self.bins.min(index(boxes.len()));
-        let binning = Binning::new(&extent.centres, used);
-        if binning.scale.cmpeq(Vec3A::ZERO).all() {
-            return None;
-        }
+        let binning = Binning::new(&extent.centres, used)?;
         bins.clear(used as usize);
         pass(
             boxes,
@@ -524,37 +519,27 @@ impl Builder {
             Bins::merge,
         );
         let used = used as usize;
+        let bins = &bins.bins[..used];
+        // right[i]: area and count of bins i.. (the right side of boundary i).
+        let mut right = [(0.0f32, 0u32); MAX_BINS as usize];
+        let (mut union, mut count) = (Box3::EMPTY, 0);
+        for i in (1..used).rev() {
+            union = union.union(bins[i].bounds);
+            count += bins[i].count;
+            right[i] = (if count > 0 { union.area() } else { 0.0 }, count);
+        }
         let mut best: Option<(f32, Plane)> = None;
-        for axis in (0..3).filter(|&axis| binning.scale[axis] > 0.0) {
-            let axis_bins = &bins.axes[axis][..used];
-            // right[i]: area and count of bins i.. (the right side of boundary i).
-            let mut right = [(0.0f32, 0u32); MAX_BINS as usize];
-            let (mut union, mut count) = (Box3::EMPTY, 0);
-            for i in (1..used).rev() {
-                union = union.union(axis_bins[i].bounds);
-                count += axis_bins[i].count;
-                right[i] = (if count > 0 { union.area() } else { 0.0 }, count);
+        let (mut union, mut count) = (Box3::EMPTY, 0);
+        for i in 1..used {
+            union = union.union(bins[i - 1].bounds);
+            count += bins[i - 1].count;
+            let (right_area, right_count) = right[i];
+            if count == 0 || right_count == 0 {
+                continue;
             }
-            let (mut union, mut count) = (Box3::EMPTY, 0);
-            for i in 1..used {
-                union = union.union(axis_bins[i - 1].bounds);
-                count += axis_bins[i - 1].count;
-                let (right_area, right_count) = right[i];
-                if count == 0 || right_count == 0 {
-                    continue;
-                }
-                let cost = union.area() * count as f32 + right_area * right_count as f32;
-                if best.is_none_or(|(best_cost, _)| cost < best_cost) {
-                    best = Some((
-                        cost,
-                        Plane {
-                            axis,
-                            origin: binning.origin[axis],
-                            scale: binning.scale[axis],
-                            bin: i,
-                        },
-                    ));
-                }
+            let cost = union.area() * count as f32 + right_area * right_count as f32;
+            if best.is_none_or(|(best_cost, _)| cost < best_cost) {
+                best = Some((cost, Plane { binning, bin: i }));
             }
         }
         best.map(|(_, plane)| plane)
