@@ -248,16 +248,18 @@ impl Binning {
     }
 }
 
-/// One bin: the union of the boxes whose centre falls in it, and their number.
+/// One bin: what [`Extent`] knows of the spheres whose centre falls in it, and their number.
+/// A side of a split plane is a run of bins, so the sides' extents come from the bins, with
+/// no pass over the spheres after partitioning them.
 #[derive(Debug, Clone, Copy)]
 struct Bin {
-    bounds: Box3,
+    extent: Extent,
     count: u32,
 }
 
 impl Bin {
     const EMPTY: Bin = Bin {
-        bounds: Box3::EMPTY,
+        extent: Extent::EMPTY,
         count: 0,
     };
 }
@@ -287,7 +289,7 @@ impl Bins {
     fn add(&mut self, boxes: &[Box3], binning: &Binning) {
         for b in boxes {
             let bin = &mut self.bins[binning.bin(b)];
-            bin.bounds = bin.bounds.union(*b);
+            bin.extent.add(b);
             bin.count += 1;
         }
     }
@@ -295,7 +297,7 @@ impl Bins {
     fn merge(mut self: Box<Bins>, other: Box<Bins>) -> Box<Bins> {
         let used = self.used;
         for (bin, other) in self.bins[..used].iter_mut().zip(&other.bins) {
-            bin.bounds = bin.bounds.union(other.bounds);
+            bin.extent = bin.extent.union(other.extent);
             bin.count += other.count;
         }
         self
@@ -490,7 +492,10 @@ impl Builder {
             None
         };
         let (mid, left, right) = match plane {
-            Some(plane) => partition(spheres.boxes, spheres.indices, |b| plane.goes_left(b)),
+            Some(Split { plane, left, right }) => {
+                let mid = partition(spheres.boxes, spheres.indices, |b| plane.goes_left(b));
+                (mid, left, right)
+            }
             None => {
                 // Every centre is the same point (or the tree is deep already): halve the
                 // range to keep leaves bounded.
@@ -503,10 +508,11 @@ impl Builder {
     }
 
     /// The bin boundary of least SAH cost along the axis on which the centres spread widest,
-    /// or `None` when they are all one point. Ties go to the lower bin. (Binning all three axes,
-    /// as this builder once did, costs three times the binning for trees that traced no faster
-    /// on fields of 10^6 spheres; the widest axis is Wald's 2007 choice.)
-    fn best_plane(&self, boxes: &[Box3], extent: &Extent, bins: &mut Box<Bins>) -> Option<Plane> {
+    /// with the extents of its sides, or `None` when the centres are all one point. Ties go to
+    /// the lower bin. (Binning all three axes, as this builder once did, costs three times the
+    /// binning for trees that traced no faster on fields of 10^6 spheres; the widest axis is
+    /// Wald's 2007 choice.)
+    fn best_plane(&self, boxes: &[Box3], extent: &Extent, bins: &mut Box<Bins>) -> Option<Split> {
         // A node of few spheres gets as many bins as spheres: more could only be empty.
         let used = self.bins.min(index(boxes.len()));
         let binning = Binning::new(&extent.centres, used)?;
@@ -524,14 +530,14 @@ impl Builder {
         let mut right = [(0.0f32, 0u32); MAX_BINS as usize];
         let (mut union, mut count) = (Box3::EMPTY, 0);
         for i in (1..used).rev() {
-            union = union.union(bins[i].bounds);
+            union = union.union(bins[i].extent.bounds);
             count += bins[i].count;
             right[i] = (if count > 0 { union.area() } else { 0.0 }, count);
         }
-        let mut best: Option<(f32, Plane)> = None;
+        let mut best: Option<(f32, usize)> = None;
         let (mut union, mut count) = (Box3::EMPTY, 0);
         for i in 1..used {
-            union = union.union(bins[i - 1].bounds);
+            union = union.union(bins[i - 1].extent.bounds);
             count += bins[i - 1].count;
             let (right_area, right_count) = right[i];
             if count == 0 || right_count == 0 {
@@ -539,25 +545,37 @@ impl Builder {
             }
             let cost = union.area() * count as f32 + right_area * right_count as f32;
             if best.is_none_or(|(best_cost, _)| cost < best_cost) {
-                best = Some((cost, Plane { binning, bin: i }));
+                best = Some((cost, i));
             }
         }
-        best.map(|(_, plane)| plane)
+        let (_, bin) = best?;
+        let extent = |bins: &[Bin]| {
+            bins.iter()
+                .fold(Extent::EMPTY, |e, bin| e.union(bin.extent))
+        };
+        Some(Split {
+            plane: Plane { binning, bin },
+            left: extent(&bins[..bin]),
+            right: extent(&bins[bin..]),
+        })
     }
 }
 
+/// A node's best split plane, with the extents of the spheres on either side.
+#[derive(Debug, Clone, Copy)]
+struct Split {
+    plane: Plane,
+    left: Extent,
+    right: Extent,
+}
+
 /// Moves the spheres for which `goes_left` holds to the front (boxes and indices together),
-/// returning how many there are and the extents of both sides.
+/// returning how many there are.
 ///
 /// Lomuto's scheme without a branch on the outcome, which for a good split is a coin toss:
 /// every sphere is swapped with the one at the front boundary, which advances past it when it
-/// goes left. The extents are taken afterwards, one pass over each side: accumulating them in
-/// the loop, into the side chosen by the outcome, chained every sphere through memory.
-fn partition(
-    boxes: &mut [Box3],
-    indices: &mut [u32],
-    goes_left: impl Fn(&Box3) -> bool,
-) -> (usize, Extent, Extent) {
+/// goes left.
+fn partition(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) -> bool) -> usize {
     let mut front = 0;
     for i in 0..boxes.len() {
         let (sphere, index) = (boxes[i], indices[i]);
@@ -569,6 +587,5 @@ fn partition(
         indices[front] = index;
         front += usize::from(left);
     }
-    let (left, right) = boxes.split_at(front);
-    (front, Extent::of(left), Extent::of(right))
+    front
 }
