@@ -572,10 +572,58 @@ struct Split {
 /// Moves the spheres for which `goes_left` holds to the front (boxes and indices together),
 /// returning how many there are.
 ///
-/// Lomuto's scheme without a branch on the outcome, which for a good split is a coin toss:
-/// every sphere is swapped with the one at the front boundary, which advances past it when it
-/// goes left.
+/// Block partitioning (Edelkamp and Weiss's BlockQuicksort): a block at each end is scanned
+/// without a branch on the outcome, which for a good split is a coin toss, noting the spheres
+/// on the wrong side; then those of the two blocks are swapped pairwise, and a block all of
+/// whose spheres are on their side is passed. Only misplaced spheres move, once each, and no
+/// load waits on the store before it (the swap-everything Lomuto loop this replaced chained
+/// every sphere through the store at its front boundary). What is left between the last blocks
+/// goes through that loop.
 fn partition(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) -> bool) -> usize {
+    const BLOCK: usize = 64;
+    // Invariant: every sphere before `low` goes left, every one from `high` on goes right.
+    let (mut low, mut high) = (0, boxes.len());
+    // Offsets (into the block at `low`, and back from `high`) of misplaced spheres not yet
+    // swapped: `wrong_low[done_low..found_low]`.
+    let (mut wrong_low, mut found_low, mut done_low) = ([0u8; BLOCK], 0, 0);
+    let (mut wrong_high, mut found_high, mut done_high) = ([0u8; BLOCK], 0, 0);
+    while high - low > 2 * BLOCK {
+        if done_low == found_low {
+            (found_low, done_low) = (0, 0);
+            for (offset, sphere) in boxes[low..low + BLOCK].iter().enumerate() {
+                wrong_low[found_low] = offset as u8;
+                found_low += usize::from(!goes_left(sphere));
+            }
+        }
+        if done_high == found_high {
+            (found_high, done_high) = (0, 0);
+            for (offset, sphere) in boxes[high - BLOCK..high].iter().rev().enumerate() {
+                wrong_high[found_high] = offset as u8;
+                found_high += usize::from(goes_left(sphere));
+            }
+        }
+        let pairs = (found_low - done_low).min(found_high - done_high);
+        for k in 0..pairs {
+            let a = low + usize::from(wrong_low[done_low + k]);
+            let b = high - 1 - usize::from(wrong_high[done_high + k]);
+            boxes.swap(a, b);
+            indices.swap(a, b);
+        }
+        done_low += pairs;
+        done_high += pairs;
+        if done_low == found_low {
+            low += BLOCK;
+        }
+        if done_high == found_high {
+            high -= BLOCK;
+        }
+    }
+    low + lomuto(&mut boxes[low..high], &mut indices[low..high], goes_left)
+}
+
+/// Lomuto's scheme without a branch on the outcome: every sphere is swapped with the one at
+/// the front boundary, which advances past it when it goes left.
+fn lomuto(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) -> bool) -> usize {
     let mut front = 0;
     for i in 0..boxes.len() {
         let (sphere, index) = (boxes[i], indices[i]);
@@ -588,4 +636,52 @@ fn partition(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) 
         front += usize::from(left);
     }
     front
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::random::SplitMix64;
+
+    /// Every size about the block partition's edges (empty, one block at each end, the Lomuto
+    /// tail), with sides of every proportion: the front holds exactly the spheres that go left,
+    /// and each box still travels with its index.
+    #[test]
+    fn partition_puts_the_left_spheres_first_and_keeps_each_box_with_its_index() {
+        let mut random = SplitMix64::new(5);
+        for len in (0..300).chain([511, 512, 513, 1000, 4097]) {
+            for left_share in [0.0, 0.1, 0.5, 0.9, 1.0] {
+                let boxes: Vec<Box3> = (0..len)
+                    .map(|i| {
+                        let x = i as f32;
+                        let y = if random.next_f32() < left_share {
+                            -1.0
+                        } else {
+                            1.0
+                        };
+                        Box3 {
+                            min: Vec3A::new(x, y, 0.0),
+                            max: Vec3A::new(x, y, 0.0),
+                        }
+                    })
+                    .collect();
+                let goes_left = |b: &Box3| b.min.y < 0.0;
+                let expected = boxes.iter().filter(|b| goes_left(b)).count();
+                let (mut moved, mut indices) = (boxes.clone(), (0..len as u32).collect::<Vec<_>>());
+                let mid = partition(&mut moved, &mut indices, goes_left);
+                assert_eq!(mid, expected, "{len} spheres, {left_share} left");
+                assert!(moved[..mid].iter().all(goes_left));
+                assert!(!moved[mid..].iter().any(goes_left));
+                for (b, &index) in moved.iter().zip(&indices) {
+                    assert_eq!(*b, boxes[index as usize], "a box parted from its index");
+                }
+                let mut sorted = indices.clone();
+                sorted.sort_unstable();
+                assert!(
+                    sorted.iter().copied().eq(0..len as u32),
+                    "not a permutation"
+                );
+            }
+        }
+    }
 }
