@@ -23,8 +23,8 @@ use crate::scene::Sphere;
 /// Below this many spheres a subtree is built on the current thread: a fork costs more than it
 /// saves.
 const PARALLEL_SUBTREE: usize = 4096;
-/// From this many spheres up, a pass over a node's spheres (binning, bounds) is itself split
-/// across threads, in chunks of [`PASS_CHUNK`].
+/// From this many spheres up, a pass over a node's spheres (binning; the bounds of the root
+/// and of a halved node) is itself split across threads, in chunks of [`PASS_CHUNK`].
 const PARALLEL_PASS: usize = 1 << 16;
 const PASS_CHUNK: usize = 1 << 14;
 
@@ -213,17 +213,21 @@ struct Binning {
 
 impl Binning {
     /// The binning along the axis on which the centres spread widest (the lower axis of equal
-    /// ones), or `None` when they are all one point.
+    /// ones), or `None` when they are all one point. An axis whose spread overflows f32 (a
+    /// centre near `f32::MAX`) cannot be binned, so it is passed over for the others.
     fn new(centres: &Box3, bins: u32) -> Option<Binning> {
         let extent = centres.max - centres.min;
-        let axis = (0..3).fold(0, |widest, axis| {
-            if extent[axis] > extent[widest] {
-                axis
-            } else {
-                widest
-            }
-        });
-        (extent[axis] > 0.0).then(|| Binning {
+        let binnable = |axis: usize| extent[axis] > 0.0 && extent[axis].is_finite();
+        let axis = (0..3)
+            .filter(|&axis| binnable(axis))
+            .reduce(|widest, axis| {
+                if extent[axis] > extent[widest] {
+                    axis
+                } else {
+                    widest
+                }
+            })?;
+        Some(Binning {
             axis,
             origin: centres.min[axis],
             scale: bins as f32 / extent[axis],
@@ -497,8 +501,8 @@ impl Builder {
                 (mid, left, right)
             }
             None => {
-                // Every centre is the same point (or the tree is deep already): halve the
-                // range to keep leaves bounded.
+                // Every centre is the same point (or no axis can be binned, or the tree is
+                // deep already): halve the range to keep leaves bounded.
                 let mid = spheres.len() / 2;
                 let (front, back) = spheres.boxes.split_at(mid);
                 (mid, Extent::of(front), Extent::of(back))
@@ -508,7 +512,7 @@ impl Builder {
     }
 
     /// The bin boundary of least SAH cost along the axis on which the centres spread widest,
-    /// with the extents of its sides, or `None` when the centres are all one point. Ties go to
+    /// with the extents of its sides, or `None` when no axis can be binned. Ties go to
     /// the lower bin. (Binning all three axes, as this builder once did, costs three times the
     /// binning for trees that traced no faster on fields of 10^6 spheres; the widest axis is
     /// Wald's 2007 choice.)
@@ -575,10 +579,10 @@ struct Split {
 /// Block partitioning (Edelkamp and Weiss's BlockQuicksort): a block at each end is scanned
 /// without a branch on the outcome, which for a good split is a coin toss, noting the spheres
 /// on the wrong side; then those of the two blocks are swapped pairwise, and a block all of
-/// whose spheres are on their side is passed. Only misplaced spheres move, once each, and no
-/// load waits on the store before it (the swap-everything Lomuto loop this replaced chained
-/// every sphere through the store at its front boundary). What is left between the last blocks
-/// goes through that loop.
+/// whose spheres are on their side is passed. Outside the last 128 or so, only misplaced
+/// spheres move, once each, and no load waits on the store before it (the swap-everything
+/// Lomuto loop this replaced chained every sphere through the store at its front boundary).
+/// What is left between the last blocks goes through that loop.
 fn partition(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) -> bool) -> usize {
     const BLOCK: usize = 64;
     // Invariant: every sphere before `low` goes left, every one from `high` on goes right.
@@ -642,6 +646,30 @@ fn lomuto(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) -> 
 mod tests {
     use super::*;
     use crate::scene::random::SplitMix64;
+
+    /// The widest axis that can be binned: a centre near `f32::MAX` makes the centres' spread
+    /// along x overflow (the box centre `0.5 * (min + max)` is infinite), and binning x would
+    /// put every sphere in one bin; y and z can still split them.
+    #[test]
+    fn an_axis_whose_spread_overflows_is_passed_over() {
+        let centres = |max: Vec3A| Box3 {
+            min: Vec3A::ZERO,
+            max,
+        };
+        let binning = Binning::new(&centres(Vec3A::new(f32::INFINITY, 100.0, 10.0)), 16)
+            .expect("y and z can be binned");
+        assert_eq!((binning.axis, binning.scale), (1, 0.16));
+        let binning = Binning::new(&centres(Vec3A::new(f32::INFINITY, 0.0, 10.0)), 16)
+            .expect("z can be binned");
+        assert_eq!(binning.axis, 2);
+        assert!(Binning::new(&centres(Vec3A::new(f32::INFINITY, 0.0, 0.0)), 16).is_none());
+        assert!(Binning::new(&centres(Vec3A::ZERO), 16).is_none());
+        // Equal spreads go to the lower axis.
+        assert_eq!(
+            Binning::new(&centres(Vec3A::splat(2.0)), 16).unwrap().axis,
+            0
+        );
+    }
 
     /// Every size about the block partition's edges (empty, one block at each end, the Lomuto
     /// tail), with sides of every proportion: the front holds exactly the spheres that go left,

@@ -217,7 +217,7 @@ pub struct BuildOptions {
     /// The most spheres in a leaf (at least 1). A node of more is always split; one of at most
     /// this many is a leaf.
     pub max_leaf: u32,
-    /// Bins per axis for the SAH sweep, `2..=`[`MAX_BINS`].
+    /// Bins for the SAH sweep (along one axis a node), `2..=`[`MAX_BINS`].
     pub bins: u32,
 }
 
@@ -227,7 +227,7 @@ pub const TRAVERSAL_COST: f32 = 1.0;
 /// The SAH cost of testing one sphere.
 pub const INTERSECTION_COST: f32 = 1.0;
 
-/// The most SAH bins per axis [`BuildOptions::bins`] may ask for.
+/// The most SAH bins [`BuildOptions::bins`] may ask for.
 pub const MAX_BINS: u32 = 64;
 
 impl Default for BuildOptions {
