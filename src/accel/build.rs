@@ -239,7 +239,7 @@ impl Binning {
     /// a NaN from `0 * inf`, when the extent is tiny, into 0; the top face goes in the last
     /// bin), then truncated.
     fn bin(&self, sphere: &Box3) -> usize {
-        let slot = (self.offset(sphere)).max(0.0).min(self.last);
+        let slot = self.offset(sphere).max(0.0).min(self.last);
         // Already below MAX_BINS; the mask tells the compiler so, which drops the bounds checks
         // of the binning loop.
         slot as usize & (MAX_BINS as usize - 1)
