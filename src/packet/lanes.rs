@@ -230,7 +230,6 @@ pub fn native_width() -> bool {
     cfg!(target_feature = "avx")
 }
 
-/// `magnitude` with the sign of `sign`, lane by lane (`f32::copysign`).
 /// Asks the cache for `value` without waiting for it.
 #[inline(always)]
 pub fn prefetch<T>(value: &T) {
@@ -240,6 +239,7 @@ pub fn prefetch<T>(value: &T) {
     let _ = value;
 }
 
+/// `magnitude` with the sign of `sign`, lane by lane (`f32::copysign`).
 #[inline]
 pub fn copysign(magnitude: F32xN, sign: F32xN) -> F32xN {
     let sign_bit = F32xN::splat(-0.0);
