@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use super::progress::Progress;
 use super::{Config, Rays, Summary};
-use crate::accel::{Bvh, Visits};
+use crate::accel::{Bvh, Tally, Visits};
 use crate::packet::lanes::{MaskN, LANES};
 use crate::packet::{GeometryN, ObserverN, PacketBackend, RayN, SpheresN};
 use crate::render::{Accel, PrimaryRays};
@@ -118,14 +118,28 @@ pub fn packets(kind: RayKind, rays: &[Ray]) -> Vec<RayN> {
 
 /// How many of `rays` hit a sphere (shadow rays: are blocked), through the scalar geometry.
 pub fn scalar_hits(kind: RayKind, rays: &[Ray], geometry: &Geometry) -> u64 {
+    scalar_hits_tallied(kind, rays, geometry, &mut ())
+}
+
+/// [`scalar_hits`], counting the geometry's box and sphere tests into `tally`.
+pub fn scalar_hits_tallied(
+    kind: RayKind,
+    rays: &[Ray],
+    geometry: &Geometry,
+    tally: &mut impl Tally,
+) -> u64 {
     let hits = match kind {
         RayKind::Shadow => rays
             .iter()
-            .filter(|ray| geometry.occluded(black_box(ray)))
+            .filter(|ray| geometry.occluded_tallied(black_box(ray), tally))
             .count(),
         RayKind::Primary | RayKind::Reflection => rays
             .iter()
-            .filter(|ray| geometry.closest_hit(black_box(ray)).is_some())
+            .filter(|ray| {
+                geometry
+                    .closest_hit_tallied(black_box(ray), tally)
+                    .is_some()
+            })
             .count(),
     };
     black_box(hits as u64)
@@ -133,55 +147,36 @@ pub fn scalar_hits(kind: RayKind, rays: &[Ray], geometry: &Geometry) -> u64 {
 
 /// The same count through the packet geometry, over [`packets`] of the rays.
 pub fn packet_hits(kind: RayKind, packets: &[RayN], geometry: &GeometryN) -> u64 {
+    packet_hits_tallied(kind, packets, geometry, &mut ())
+}
+
+/// [`packet_hits`], counting the geometry's box and sphere tests into `tally` (each test of a
+/// packet once).
+pub fn packet_hits_tallied(
+    kind: RayKind,
+    packets: &[RayN],
+    geometry: &GeometryN,
+    tally: &mut impl Tally,
+) -> u64 {
     // The recording interleaves the lights' shadow rays, so one blocker hint serves them all.
     let mut last_blocker = 0;
     let hits = match kind {
         RayKind::Shadow => packets
             .iter()
             .map(|ray| {
-                (geometry.occluded_n(black_box(ray), &mut last_blocker) & ray.active).count()
+                let blocked = geometry.occluded_n_tallied(black_box(ray), &mut last_blocker, tally);
+                (blocked & ray.active).count()
             })
             .sum(),
         RayKind::Primary | RayKind::Reflection => packets
             .iter()
-            .map(|ray| (geometry.closest_hit_n(black_box(ray)).mask() & ray.active).count())
+            .map(|ray| {
+                let hit = geometry.closest_hit_n_tallied(black_box(ray), tally);
+                (hit.mask() & ray.active).count()
+            })
             .sum(),
     };
     black_box(hits)
-}
-
-/// The box and sphere tests the scalar geometry makes for `rays` (see [`scalar_hits`]).
-pub fn scalar_visits(kind: RayKind, rays: &[Ray], geometry: &Geometry) -> Visits {
-    let mut visits = Visits::default();
-    for ray in rays {
-        match kind {
-            RayKind::Shadow => {
-                geometry.occluded_tallied(ray, &mut visits);
-            }
-            RayKind::Primary | RayKind::Reflection => {
-                geometry.closest_hit_tallied(ray, &mut visits);
-            }
-        }
-    }
-    visits
-}
-
-/// The box and sphere tests the packet geometry makes for `packets` (see [`packet_hits`]),
-/// each test of a packet counted once.
-pub fn packet_visits(kind: RayKind, packets: &[RayN], geometry: &GeometryN) -> Visits {
-    let mut visits = Visits::default();
-    let mut last_blocker = 0;
-    for ray in packets {
-        match kind {
-            RayKind::Shadow => {
-                geometry.occluded_n_tallied(ray, &mut last_blocker, &mut visits);
-            }
-            RayKind::Primary | RayKind::Reflection => {
-                geometry.closest_hit_n_tallied(ray, &mut visits);
-            }
-        }
-    }
-    visits
 }
 
 /// Tests per ray (scalar) or per packet (packet), from a count over `of` of them.
@@ -303,12 +298,18 @@ pub fn replay(
                 break 'kinds;
             }
             let scalar_tests = count("scalar", &|| {
-                scalar_visits(kind, recording.rays(kind), &geometry)
+                let mut visits = Visits::default();
+                scalar_hits_tallied(kind, recording.rays(kind), &geometry, &mut visits);
+                visits
             });
             if stop.load(Ordering::Relaxed) {
                 break 'kinds;
             }
-            let packet_tests = count("packet", &|| packet_visits(kind, &packed, &geometry_n));
+            let packet_tests = count("packet", &|| {
+                let mut visits = Visits::default();
+                packet_hits_tallied(kind, &packed, &geometry_n, &mut visits);
+                visits
+            });
             kinds.push(KindTiming {
                 scalar_tests_per_ray: TestsPer::of(scalar_tests, rays as usize),
                 packet_tests_per_packet: TestsPer::of(packet_tests, packed.len()),
