@@ -245,10 +245,10 @@ impl Binning {
         slot as usize & (MAX_BINS as usize - 1)
     }
 
-    /// The centre's distance from the origin, in bins.
+    /// The centre's distance from the origin, in bins. (The centre is the one [`Extent::add`]
+    /// bounds, so binning computes it once for both.)
     fn offset(&self, sphere: &Box3) -> f32 {
-        let centre = 0.5 * (sphere.min[self.axis] + sphere.max[self.axis]);
-        (centre - self.origin) * self.scale
+        (sphere.centre()[self.axis] - self.origin) * self.scale
     }
 }
 
