@@ -17,7 +17,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::load::{sphere_number, Rule, CHANNEL, RADIUS, REFLECTIVE, SPECULAR};
+use super::load::{sphere_number, CHANNEL, RADIUS, REFLECTIVE, SPECULAR};
 use super::{Sphere, MAX_SPHERES};
 use crate::error::SceneError;
 
@@ -483,7 +483,7 @@ impl<R: Read> Values for Binary<R> {
 }
 
 /// The value of `scalar` in its `bytes` (exactly `scalar.bytes()` of them).
-#[inline]
+#[inline(always)]
 fn decode(scalar: Scalar, bytes: &[u8], big_endian: bool) -> f64 {
     /// The bytes in little-endian order.
     #[inline]
@@ -713,6 +713,7 @@ fn binary_vertices(
         layout.push((record, scalar, property.field));
         record += scalar.bytes();
     }
+    // The one-vertex decoding, which finds a bad vertex's error.
     let decode_vertex = |bytes: &[u8], index: u64| {
         let mut fields = DEFAULTS;
         for &(offset, scalar, field) in &layout {
@@ -723,7 +724,10 @@ fn binary_vertices(
         }
         sphere(&fields, vertex, index, reading)
     };
-    let mut block = vec![0u8; BLOCK_VERTICES.min(vertex.count as usize) * record];
+    let block_vertices = BLOCK_VERTICES.min(vertex.count as usize);
+    let mut block = vec![0u8; block_vertices * record];
+    // The block's numbers, a property at a time; a field without a property keeps its default.
+    let mut numbers = vec![DEFAULTS.map(|value| value as f32); block_vertices];
     let mut first = 0u64;
     while first < vertex.count {
         let vertices = (vertex.count - first).min(BLOCK_VERTICES as u64) as usize;
@@ -731,18 +735,29 @@ fn binary_vertices(
         let filled = fill(input, block).map_err(|error| reading.io(&error))?;
         let whole = filled / record;
         let records = &block[..whole * record];
+        let numbers = &mut numbers[..whole];
+        numbers
+            .par_chunks_mut(TASK_VERTICES)
+            .zip(records.par_chunks(TASK_VERTICES * record))
+            .for_each(|(numbers, records)| {
+                for &(offset, scalar, field) in &layout {
+                    if let Some(field) = field {
+                        decode_column(scalar, big_endian, records, record, offset, field, numbers);
+                    }
+                }
+            });
         // Written in place, in parallel (the vector has room for every vertex); a bad vertex
         // only notes its place in the block, and the first one's error is made again
         // afterwards, with the block's spheres taken back out.
         let kept = spheres.len();
         let first_bad = AtomicUsize::new(usize::MAX);
         spheres.par_extend(
-            records
-                .par_chunks_exact(record)
+            numbers
+                .par_iter()
                 .with_min_len(TASK_VERTICES)
                 .enumerate()
-                .map(|(at, bytes)| {
-                    decode_vertex(bytes, first + at as u64).unwrap_or_else(|_| {
+                .map(|(at, numbers)| {
+                    checked_sphere(numbers).unwrap_or_else(|| {
                         first_bad.fetch_min(at, Ordering::Relaxed);
                         UNREAD
                     })
@@ -776,6 +791,39 @@ fn binary_vertices(
     Ok(())
 }
 
+/// Decodes one property of every record in `records` (`record` bytes each, the property's
+/// value at `offset`) into `field` of the matching `numbers`, as the f32 the sphere keeps.
+///
+/// A column at a time, with the type matched once for the column: decoding a vertex at a time,
+/// the match on each property's type and a store of each field to a place known only at run
+/// time made reading 10^7 vertices cost most of a second.
+fn decode_column(
+    scalar: Scalar,
+    big_endian: bool,
+    records: &[u8],
+    record: usize,
+    offset: usize,
+    field: Field,
+    numbers: &mut [Numbers],
+) {
+    let mut column = |value: &dyn Fn(&[u8]) -> f64| {
+        for (numbers, bytes) in numbers.iter_mut().zip(records.chunks_exact(record)) {
+            numbers[field as usize] = value(&bytes[offset..]) as f32;
+        }
+    };
+    // Each arm is its own loop, `decode` folded to the one type.
+    match scalar {
+        Scalar::Char => column(&|bytes| decode(Scalar::Char, &bytes[..1], big_endian)),
+        Scalar::UChar => column(&|bytes| decode(Scalar::UChar, &bytes[..1], big_endian)),
+        Scalar::Short => column(&|bytes| decode(Scalar::Short, &bytes[..2], big_endian)),
+        Scalar::UShort => column(&|bytes| decode(Scalar::UShort, &bytes[..2], big_endian)),
+        Scalar::Int => column(&|bytes| decode(Scalar::Int, &bytes[..4], big_endian)),
+        Scalar::UInt => column(&|bytes| decode(Scalar::UInt, &bytes[..4], big_endian)),
+        Scalar::Float => column(&|bytes| decode(Scalar::Float, &bytes[..4], big_endian)),
+        Scalar::Double => column(&|bytes| decode(Scalar::Double, &bytes[..8], big_endian)),
+    }
+}
+
 /// Reads into `buffer` until it is full or the input ends; how many bytes were read.
 fn fill(input: &mut impl Read, buffer: &mut [u8]) -> std::io::Result<usize> {
     let mut filled = 0;
@@ -790,6 +838,9 @@ fn fill(input: &mut impl Read, buffer: &mut [u8]) -> std::io::Result<usize> {
     Ok(filled)
 }
 
+/// One vertex's fields as the f32 a sphere keeps, before they are checked, in [`FIELDS`] order.
+type Numbers = [f32; 9];
+
 /// The sphere of one vertex's fields, each checked as `[[spheres]]` checks it.
 #[inline]
 fn sphere(
@@ -798,44 +849,70 @@ fn sphere(
     index: u64,
     reading: &Reading,
 ) -> Result<Sphere, SceneError> {
-    let checked = |field: Field, rule: Option<&Rule>| {
-        let value = fields[field as usize];
-        match sphere_number(value, rule) {
-            Ok(number) => Ok(number),
-            Err(text) => {
-                let (_, name) = FIELDS[field as usize];
-                let scalar = vertex
-                    .properties
-                    .iter()
-                    .find(|p| p.field == Some(field))
-                    .map(|p| match p.kind {
-                        Kind::Scalar(scalar) | Kind::List(_, scalar) => scalar,
-                    });
-                let shown = scalar.map_or_else(|| value.to_string(), |scalar| scalar.show(value));
-                Err(reading.error(None, format!("vertex {index}: {name} {text}, got {shown}")))
-            }
-        }
-    };
-    let center = Vec3::new(
-        checked(Field::X, None)?,
-        checked(Field::Y, None)?,
-        checked(Field::Z, None)?,
-    );
-    let radius = checked(Field::Radius, Some(&RADIUS))?;
-    let color = Vec3::new(
-        checked(Field::Red, Some(&CHANNEL))?,
-        checked(Field::Green, Some(&CHANNEL))?,
-        checked(Field::Blue, Some(&CHANNEL))?,
-    );
-    let specular = checked(Field::Specular, Some(&SPECULAR))?;
-    let reflective = checked(Field::Reflective, Some(&REFLECTIVE))?;
-    Ok(Sphere {
-        center,
+    checked_sphere(&fields.map(|value| value as f32))
+        .ok_or_else(|| sphere_error(fields, vertex, index, reading))
+}
+
+/// The sphere of `numbers` if every one is finite and keeps its field's rule, as
+/// [`sphere_number`] checks them. Every field is tested at once, without a branch a field: a
+/// check a field, each through its rule's function pointer, was most of the time reading 10^7
+/// vertices took. [`sphere_error`] finds which field broke which rule.
+#[inline(always)]
+fn checked_sphere(numbers: &Numbers) -> Option<Sphere> {
+    let &[x, y, z, radius, red, green, blue, specular, reflective] = numbers;
+    let finite = numbers
+        .iter()
+        .fold(true, |all, number| all & number.is_finite());
+    let allowed = finite
+        & (RADIUS.allows)(radius)
+        & (CHANNEL.allows)(red)
+        & (CHANNEL.allows)(green)
+        & (CHANNEL.allows)(blue)
+        & (SPECULAR.allows)(specular)
+        & (REFLECTIVE.allows)(reflective);
+    allowed.then(|| Sphere {
+        center: Vec3::new(x, y, z),
         radius,
-        color,
+        color: Vec3::new(red, green, blue),
         specular: Sphere::specular_from_book(specular),
         reflective,
     })
+}
+
+/// The error of the first field of a vertex that breaks its rule, in [`FIELDS`] order: the
+/// vertex, the property, what is allowed and the value as the file holds it.
+#[cold]
+#[inline(never)]
+fn sphere_error(fields: &[f64; 9], vertex: &Element, index: u64, reading: &Reading) -> SceneError {
+    let rules = [
+        None,
+        None,
+        None,
+        Some(&RADIUS),
+        Some(&CHANNEL),
+        Some(&CHANNEL),
+        Some(&CHANNEL),
+        Some(&SPECULAR),
+        Some(&REFLECTIVE),
+    ];
+    let (&(field, name), text) = FIELDS
+        .iter()
+        .zip(rules)
+        .find_map(|(named, rule)| {
+            let value = fields[named.0 as usize];
+            sphere_number(value, rule).err().map(|text| (named, text))
+        })
+        .expect("a vertex whose fields break no rule is a sphere");
+    let value = fields[field as usize];
+    let scalar = vertex
+        .properties
+        .iter()
+        .find(|p| p.field == Some(field))
+        .map(|p| match p.kind {
+            Kind::Scalar(scalar) | Kind::List(_, scalar) => scalar,
+        });
+    let shown = scalar.map_or_else(|| value.to_string(), |scalar| scalar.show(value));
+    reading.error(None, format!("vertex {index}: {name} {text}, got {shown}"))
 }
 
 /// Writes `spheres` as a binary little-endian PLY file, with every property SCENES.md defines:
@@ -878,4 +955,54 @@ pub fn write_spheres(spheres: &[Sphere], out: &mut impl std::io::Write) -> std::
         out.write_all(&record)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::random::SplitMix64;
+
+    /// A column decoded at once holds, record by record, what the one-value decoding gives the
+    /// same bytes, for every type and both byte orders, at an offset inside a wider record.
+    #[test]
+    fn a_column_decodes_as_each_value_alone_does() {
+        let mut random = SplitMix64::new(11);
+        let (record, offset, field) = (13, 3, Field::Green);
+        let records: Vec<u8> = (0..100 * record).map(|_| random.next_u64() as u8).collect();
+        for scalar in [
+            Scalar::Char,
+            Scalar::UChar,
+            Scalar::Short,
+            Scalar::UShort,
+            Scalar::Int,
+            Scalar::UInt,
+            Scalar::Float,
+            Scalar::Double,
+        ] {
+            for big_endian in [false, true] {
+                let mut numbers = vec![[f32::NAN; 9]; 100];
+                decode_column(
+                    scalar,
+                    big_endian,
+                    &records,
+                    record,
+                    offset,
+                    field,
+                    &mut numbers,
+                );
+                for (numbers, bytes) in numbers.iter().zip(records.chunks_exact(record)) {
+                    let alone = decode(scalar, &bytes[offset..offset + scalar.bytes()], big_endian);
+                    let (got, want) = (numbers[field as usize], alone as f32);
+                    assert!(
+                        got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                        "{scalar:?}, big endian {big_endian}: {got} for {alone}"
+                    );
+                    assert!(
+                        numbers[Field::Red as usize].is_nan(),
+                        "only its field is written"
+                    );
+                }
+            }
+        }
+    }
 }
