@@ -573,18 +573,20 @@ struct Split {
     right: Extent,
 }
 
+/// The spheres [`partition`] scans at once at either end.
+const BLOCK: usize = 64;
+
 /// Moves the spheres for which `goes_left` holds to the front (boxes and indices together),
 /// returning how many there are.
 ///
 /// Block partitioning (Edelkamp and Weiss's BlockQuicksort): a block at each end is scanned
 /// without a branch on the outcome, which for a good split is a coin toss, noting the spheres
 /// on the wrong side; then those of the two blocks are swapped pairwise, and a block all of
-/// whose spheres are on their side is passed. Outside the last 128 or so, only misplaced
-/// spheres move, once each, and no load waits on the store before it (the swap-everything
-/// Lomuto loop this replaced chained every sphere through the store at its front boundary).
-/// What is left between the last blocks goes through that loop.
+/// whose spheres are on their side is passed. Only misplaced spheres move, once each, and no
+/// load waits on the store before it (the swap-everything Lomuto loop this replaced chained
+/// every sphere through the store at its front boundary). What is left between the last blocks
+/// goes through [`partition_tail`].
 fn partition(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) -> bool) -> usize {
-    const BLOCK: usize = 64;
     // Invariant: every sphere before `low` goes left, every one from `high` on goes right.
     let (mut low, mut high) = (0, boxes.len());
     // Offsets (into the block at `low`, and back from `high`) of misplaced spheres not yet
@@ -622,24 +624,46 @@ fn partition(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) 
             high -= BLOCK;
         }
     }
-    low + lomuto(&mut boxes[low..high], &mut indices[low..high], goes_left)
+    low + partition_tail(&mut boxes[low..high], &mut indices[low..high], goes_left)
 }
 
-/// Lomuto's scheme without a branch on the outcome: every sphere is swapped with the one at
-/// the front boundary, which advances past it when it goes left.
-fn lomuto(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) -> bool) -> usize {
-    let mut front = 0;
-    for i in 0..boxes.len() {
-        let (sphere, index) = (boxes[i], indices[i]);
-        let left = goes_left(&sphere);
-        // The swap written out: through `swap`, each box went by way of the stack.
-        boxes[i] = boxes[front];
-        indices[i] = indices[front];
-        boxes[front] = sphere;
-        indices[front] = index;
-        front += usize::from(left);
+/// The partition of at most `2 * BLOCK` spheres (what [`partition`] leaves between its last
+/// blocks, and the whole of most nodes): where each sphere goes is noted in one pass without a
+/// branch, then the spheres in front of the left side's end that go right are swapped with
+/// those past it that go left, pair by pair. (The branch-free Lomuto loop this replaced read
+/// back at its front boundary the box it had just stored there, a load the store could not be
+/// forwarded to, which stalled it on every sphere.)
+fn partition_tail(
+    boxes: &mut [Box3],
+    indices: &mut [u32],
+    goes_left: impl Fn(&Box3) -> bool,
+) -> usize {
+    const MOST: usize = 2 * BLOCK;
+    debug_assert!(boxes.len() <= MOST);
+    let mut left = [false; MOST];
+    let mut count = 0;
+    for (left, sphere) in left.iter_mut().zip(boxes.iter()) {
+        *left = goes_left(sphere);
+        count += usize::from(*left);
     }
-    front
+    // The misplaced on either side of `count`, as many on each.
+    let (mut in_front, mut found_front) = ([0u8; MOST], 0);
+    for (at, &left) in left[..count].iter().enumerate() {
+        in_front[found_front] = at as u8;
+        found_front += usize::from(!left);
+    }
+    let (mut behind, mut found_behind) = ([0u8; MOST], 0);
+    for (at, &left) in left[count..boxes.len()].iter().enumerate() {
+        behind[found_behind] = (count + at) as u8;
+        found_behind += usize::from(left);
+    }
+    debug_assert_eq!(found_front, found_behind);
+    for (&a, &b) in in_front[..found_front].iter().zip(&behind[..found_behind]) {
+        let (a, b) = (usize::from(a), usize::from(b));
+        boxes.swap(a, b);
+        indices.swap(a, b);
+    }
+    count
 }
 
 #[cfg(test)]
@@ -671,8 +695,8 @@ mod tests {
         );
     }
 
-    /// Every size about the block partition's edges (empty, one block at each end, the Lomuto
-    /// tail), with sides of every proportion: the front holds exactly the spheres that go left,
+    /// Every size about the block partition's edges (empty, one block at each end, the tail),
+    /// with sides of every proportion: the front holds exactly the spheres that go left,
     /// and each box still travels with its index.
     #[test]
     fn partition_puts_the_left_spheres_first_and_keeps_each_box_with_its_index() {
