@@ -238,17 +238,21 @@ impl Binning {
     /// The bin of a sphere's box centre: clamped to the bins in f32 (`max` first, which turns
     /// a NaN from `0 * inf`, when the extent is tiny, into 0; the top face goes in the last
     /// bin), then truncated.
-    fn bin(&self, sphere: &Box3) -> usize {
-        let slot = self.offset(sphere).max(0.0).min(self.last);
-        // Already below MAX_BINS; the mask tells the compiler so, which drops the bounds checks
-        // of the binning loop.
-        slot as usize & (MAX_BINS as usize - 1)
+    fn bin<const AXIS: usize>(&self, sphere: &Box3) -> usize {
+        let slot = self.offset::<AXIS>(sphere).max(0.0).min(self.last);
+        // Already in 0..MAX_BINS, so the conversion's guards for negative and huge values cannot
+        // fire (through i32 they are fewer than through usize); the mask tells the compiler
+        // so, which drops the bounds checks of the binning loop.
+        slot as i32 as usize & (MAX_BINS as usize - 1)
     }
 
-    /// The centre's distance from the origin, in bins. (The centre is the one [`Extent::add`]
-    /// bounds, so binning computes it once for both.)
-    fn offset(&self, sphere: &Box3) -> f32 {
-        (sphere.centre()[self.axis] - self.origin) * self.scale
+    /// The centre's distance from the origin along `AXIS`, which must be [`Binning::axis`], in
+    /// bins. (The centre is the one [`Extent::add`] bounds, so binning computes it once for
+    /// both.) The axis is a constant so that a loop over spheres chooses it once (see
+    /// [`Bins::add`]).
+    fn offset<const AXIS: usize>(&self, sphere: &Box3) -> f32 {
+        debug_assert_eq!(AXIS, self.axis);
+        (sphere.centre()[AXIS] - self.origin) * self.scale
     }
 }
 
@@ -291,8 +295,18 @@ impl Bins {
     }
 
     fn add(&mut self, boxes: &[Box3], binning: &Binning) {
+        match binning.axis {
+            0 => self.add_along::<0>(boxes, binning),
+            1 => self.add_along::<1>(boxes, binning),
+            _ => self.add_along::<2>(boxes, binning),
+        }
+    }
+
+    /// [`Bins::add`] along `AXIS`, the binning's axis: a loop of its own for each axis, which
+    /// keeps the choice of the centre's coordinate out of it.
+    fn add_along<const AXIS: usize>(&mut self, boxes: &[Box3], binning: &Binning) {
         for b in boxes {
-            let bin = &mut self.bins[binning.bin(b)];
+            let bin = &mut self.bins[binning.bin::<AXIS>(b)];
             bin.extent.add(b);
             bin.count += 1;
         }
@@ -320,8 +334,8 @@ impl Plane {
     /// without the last two: for a whole `bin` from 1 to the last bin, neither clamping `x >=
     /// 0` to the last bin nor truncating it changes whether it is below `bin`. (`max` turns a
     /// NaN into 0 as it does there.)
-    fn goes_left(&self, sphere: &Box3) -> bool {
-        self.binning.offset(sphere).max(0.0) < self.bin as f32
+    fn goes_left<const AXIS: usize>(&self, sphere: &Box3) -> bool {
+        self.binning.offset::<AXIS>(sphere).max(0.0) < self.bin as f32
     }
 }
 
@@ -497,7 +511,13 @@ impl Builder {
         };
         let (mid, left, right) = match plane {
             Some(Split { plane, left, right }) => {
-                let mid = partition(spheres.boxes, spheres.indices, |b| plane.goes_left(b));
+                let (boxes, indices) = (&mut *spheres.boxes, &mut *spheres.indices);
+                // A partition of its own for each axis, as for the binning.
+                let mid = match plane.binning.axis {
+                    0 => partition(boxes, indices, |b| plane.goes_left::<0>(b)),
+                    1 => partition(boxes, indices, |b| plane.goes_left::<1>(b)),
+                    _ => partition(boxes, indices, |b| plane.goes_left::<2>(b)),
+                };
                 (mid, left, right)
             }
             None => {
