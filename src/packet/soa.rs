@@ -88,9 +88,10 @@ impl SphereConstants {
     }
 }
 
-/// The offset of a primary ray from `camera` (`offset_c_n` in one lane).
+/// The offset of a primary ray from `camera`: what [`offset_c_n`] gives each lane (the same
+/// operations in the same order), for one origin, without widening a whole packet for it.
 fn camera_offset(camera: Vec3, center: Vec3, radius: f32) -> f32 {
-    offset_c_n(Vec3xN::splat(camera), center, radius).to_array()[0]
+    crate::scalar::intersect::offset_c_of(camera, center, radius)
 }
 
 /// How far ahead in the tree's order [`SpheresN::lay_out`] asks for spheres: the order is a

@@ -22,8 +22,14 @@ use crate::scene::Sphere;
 /// there, so only the final sum rounds.
 #[inline]
 pub fn offset_c(origin: Vec3, sphere: &Sphere) -> f32 {
-    let oc = origin.as_dvec3() - sphere.center.as_dvec3();
-    let radius = f64::from(sphere.radius);
+    offset_c_of(origin, sphere.center, sphere.radius)
+}
+
+/// [`offset_c`] of the sphere of `center` and `radius`.
+#[inline]
+pub fn offset_c_of(origin: Vec3, center: Vec3, radius: f32) -> f32 {
+    let oc = origin.as_dvec3() - center.as_dvec3();
+    let radius = f64::from(radius);
     (oc.dot(oc) - radius * radius) as f32
 }
 
