@@ -51,7 +51,7 @@ pub(super) fn build(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) 
         options.bins
     );
     let count = u32::try_from(spheres.len()).expect("fewer than 2^32 spheres");
-    let mut order: Vec<u32> = (0..count).collect();
+    let mut order: Vec<u32> = (0..count).into_par_iter().collect();
     if spheres.is_empty() {
         return Bvh {
             nodes: Vec::new(),
@@ -76,9 +76,14 @@ pub(super) fn build(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) 
             extent,
         },
     );
-    let mut nodes = Vec::with_capacity(part.node_count());
-    nodes.push(UNFILLED);
-    part.lay_out(&mut nodes, 0);
+    // The tree's memory is first touched in parallel, as its nodes are then written.
+    let mut nodes = Vec::new();
+    (0..part.node_count())
+        .into_par_iter()
+        .map(|_| UNFILLED)
+        .collect_into_vec(&mut nodes);
+    let (root, rest) = nodes.split_first_mut().expect("a tree has a root");
+    part.lay_out(root, rest, 1);
     Bvh { nodes, order }
 }
 
@@ -362,30 +367,39 @@ impl Part {
         }
     }
 
-    /// Writes this part's root at `slot` of `nodes` and appends the rest, depth first, with
-    /// the child indices moved to where they land.
-    fn lay_out(self, nodes: &mut Vec<Node>, slot: usize) {
+    /// Writes this part's root to `root` and its other nodes, depth first, to `rest`, which
+    /// has room for exactly those and lies at index `at` of the whole tree; child indices are
+    /// moved to where the nodes land. A fork's halves are written in parallel: at 10^7 spheres
+    /// the tree is over 100 MB, and one thread writing it left the other idle.
+    fn lay_out(self, root: &mut Node, rest: &mut [Node], at: u32) {
         match self {
             Part::Subtree(subtree) => {
-                // Local index i >= 1 lands at offset + i - 1; the local root (0) at `slot`.
-                let offset = index(nodes.len()) - 1;
+                // Local index i >= 1 lands at at + i - 1; the local root (0) at `root`.
+                let offset = at - 1;
                 let relocated = |mut node: Node| {
                     if !node.is_leaf() {
                         node.first += offset;
                     }
                     node
                 };
-                let (root, rest) = subtree.split_first().expect("a subtree has a root");
-                nodes[slot] = relocated(*root);
-                nodes.extend(rest.iter().copied().map(relocated));
+                let (local_root, local_rest) = subtree.split_first().expect("a subtree has a root");
+                *root = relocated(*local_root);
+                for (slot, &node) in rest.iter_mut().zip(local_rest) {
+                    *slot = relocated(node);
+                }
             }
             Part::Fork { bounds, children } => {
-                let pair = nodes.len();
-                nodes[slot] = Node::interior(bounds, index(pair));
-                nodes.extend([UNFILLED; 2]);
+                *root = Node::interior(bounds, at);
                 let (left, right) = *children;
-                left.lay_out(nodes, pair);
-                right.lay_out(nodes, pair + 1);
+                let (pair, rest) = rest.split_at_mut(2);
+                let (left_root, right_root) = pair.split_at_mut(1);
+                let left_rest_count = left.node_count() - 1;
+                let (left_rest, right_rest) = rest.split_at_mut(left_rest_count);
+                let (left_at, right_at) = (at + 2, at + 2 + index(left_rest_count));
+                rayon::join(
+                    || left.lay_out(&mut left_root[0], left_rest, left_at),
+                    || right.lay_out(&mut right_root[0], right_rest, right_at),
+                );
             }
         }
     }
