@@ -375,10 +375,28 @@ const PAD: f64 = 1.0 / (1u32 << 19) as f64;
 /// An f32 not above `x`: the nearest one, stepped down. One ulp looser than the largest such
 /// f32 at worst, and without a data-dependent branch (it was a coin toss, and mispredicted).
 fn round_down(x: f64) -> f32 {
-    (x as f32).next_down()
+    step_down(x as f32)
 }
 
 /// An f32 not below `x` (see [`round_down`]).
 fn round_up(x: f64) -> f32 {
-    (x as f32).next_up()
+    -step_down(-(x as f32))
+}
+
+/// `f32::next_down` with selects where it branches: its branch on the sign was a coin toss for
+/// the coordinates of spheres on both sides of the origin, and computing the padded boxes was a
+/// tenth of a render of 10^6 spheres. (`next_up(x)` is `-next_down(-x)`, exactly.)
+fn step_down(x: f32) -> f32 {
+    let bits = x.to_bits();
+    // A bit pattern away from zero for a negative number, towards it for a positive one; both
+    // zeros step to the negative number nearest zero.
+    let negative = bits >> 31;
+    let stepped = bits.wrapping_add(2 * negative).wrapping_sub(1);
+    let stepped = if bits << 1 == 0 { 0x8000_0001 } else { stepped };
+    // NaN and -infinity are their own next_down.
+    if x.is_nan() || x == f32::NEG_INFINITY {
+        x
+    } else {
+        f32::from_bits(stepped)
+    }
 }

@@ -534,3 +534,42 @@ fn the_pad_rounds_outward() {
     assert!(1.0e7 - f64::from(bounds.min.x) > 1.0 + PAD * 11.0);
     assert_eq!(bounds.max.x, (1.0e7f32 + 1.0).next_up());
 }
+
+/// The padded boxes' outward steps are the standard library's `next_down` and `next_up`, bit
+/// for bit: on the special values (zeros, the smallest and largest numbers, infinities, NaNs)
+/// and on random bit patterns of every sign and exponent.
+#[test]
+fn the_outward_steps_are_next_down_and_next_up() {
+    let mut rng = SplitMix64::new(17);
+    let specials = [
+        0.0,
+        -0.0,
+        f32::from_bits(1),
+        -f32::from_bits(1),
+        f32::MIN_POSITIVE,
+        f32::MAX,
+        f32::MIN,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NAN,
+        -f32::NAN,
+        1.0,
+        -1.0,
+    ];
+    let random = (0..100_000).map(|_| f32::from_bits(rng.next_u64() as u32));
+    for x in specials.into_iter().chain(random) {
+        let down = f64::from(x);
+        assert_eq!(
+            round_down(down).to_bits(),
+            x.next_down().to_bits(),
+            "down from {x:e} ({:#x})",
+            x.to_bits()
+        );
+        assert_eq!(
+            round_up(down).to_bits(),
+            x.next_up().to_bits(),
+            "up from {x:e} ({:#x})",
+            x.to_bits()
+        );
+    }
+}
