@@ -384,8 +384,8 @@ fn round_up(x: f64) -> f32 {
 }
 
 /// `f32::next_down` with selects where it branches: its branch on the sign was a coin toss for
-/// the coordinates of spheres on both sides of the origin, and computing the padded boxes was a
-/// tenth of a render of 10^6 spheres. (`next_up(x)` is `-next_down(-x)`, exactly.)
+/// the coordinates of spheres on both sides of the origin, about two mispredictions a box
+/// ([`sphere_bounds`] took a quarter more time). (`next_up(x)` is `-next_down(-x)`, exactly.)
 fn step_down(x: f32) -> f32 {
     let bits = x.to_bits();
     // A bit pattern away from zero for a negative number, towards it for a positive one; both
