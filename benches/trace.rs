@@ -80,7 +80,7 @@ fn rays(c: &mut Criterion) {
             let (bvh, _) = render::build(&scene, accel);
             let recording = record(&scene, &bvh);
             let geometry = Geometry::new(&scene.spheres, &bvh);
-            let spheres_n = SpheresN::new(&scene, &bvh.order);
+            let spheres_n = SpheresN::new(&scene.spheres, scene.camera.position, &bvh.order);
             let geometry_n = GeometryN::new(&spheres_n, &bvh);
             for kind in RayKind::ALL {
                 let rays = recording.rays(kind);

@@ -192,14 +192,19 @@ fn trace_one(tracer: Tracer, scene: &Scene, ray: Ray, depth: u32) -> (Vec3, RayC
     let mut counts = RayCounts::default();
     let bvh = tracer.tree(scene);
     let color = match tracer.backend {
-        Backend::Scalar => trace_ray(&Frame::new(scene, &bvh), &ray, depth, &mut counts),
+        Backend::Scalar => trace_ray(
+            &Frame::new(scene, &scene.spheres, &bvh),
+            &ray,
+            depth,
+            &mut counts,
+        ),
         Backend::Packet => {
             let packet = RayN {
                 active: MaskN::first_lanes(1),
                 ..RayN::from([ray; LANES])
             };
             let mut scratch = ScratchN::new(depth, scene.lights.len());
-            let spheres = SpheresN::new(scene, &bvh.order);
+            let spheres = SpheresN::new(&scene.spheres, scene.camera.position, &bvh.order);
             let frame = FrameN::new(scene, &spheres, &bvh);
             trace_ray_n(&frame, packet, depth, &mut scratch, &mut counts).to_array()[0]
         }
@@ -221,9 +226,11 @@ fn closest_hits(ray: Ray, spheres: &[Sphere]) -> Vec<(Tracer, Option<Hit>)> {
         .map(|tracer| {
             let bvh = tracer.tree(&scene);
             let hit = match tracer.backend {
-                Backend::Scalar => Frame::new(&scene, &bvh).geometry.closest_hit(&ray),
+                Backend::Scalar => Frame::new(&scene, &scene.spheres, &bvh)
+                    .geometry
+                    .closest_hit(&ray),
                 Backend::Packet => {
-                    let spheres = SpheresN::new(&scene, &bvh.order);
+                    let spheres = SpheresN::new(&scene.spheres, scene.camera.position, &bvh.order);
                     let hits =
                         GeometryN::new(&spheres, &bvh).closest_hit_n(&RayN::from([ray; LANES]));
                     let lanes: Vec<Option<Hit>> = (0..LANES).map(|lane| hits.lane(lane)).collect();
@@ -247,9 +254,11 @@ fn occlusions(ray: Ray, spheres: &[Sphere]) -> Vec<(Tracer, bool)> {
         .map(|tracer| {
             let bvh = tracer.tree(&scene);
             let blocked = match tracer.backend {
-                Backend::Scalar => Frame::new(&scene, &bvh).geometry.occluded(&ray),
+                Backend::Scalar => Frame::new(&scene, &scene.spheres, &bvh)
+                    .geometry
+                    .occluded(&ray),
                 Backend::Packet => {
-                    let spheres = SpheresN::new(&scene, &bvh.order);
+                    let spheres = SpheresN::new(&scene.spheres, scene.camera.position, &bvh.order);
                     let blocked = GeometryN::new(&spheres, &bvh)
                         .occluded_n(&RayN::from([ray; LANES]), &mut 0)
                         .count();

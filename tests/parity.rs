@@ -283,7 +283,7 @@ fn trees(scene: &Scene) -> [(&'static str, Bvh, SpheresN); 2] {
         ..BuildOptions::default()
     };
     let laid_out = |name, bvh: Bvh| {
-        let spheres = SpheresN::new(scene, &bvh.order);
+        let spheres = SpheresN::new(&scene.spheres, scene.camera.position, &bvh.order);
         (name, bvh, spheres)
     };
     [

@@ -160,7 +160,7 @@ fn trace(
     let (rendered, threads) = traced.map_err(|error| crate::to_python(py, error))?;
     let mut stats = rendered
         .stats
-        .figures(prepared.scene(), options.backend, threads);
+        .figures(prepared.render_settings(), options.backend, threads);
     stats.insert("scene".to_owned(), name.into());
     stats.insert("frame".to_owned(), frame.into());
     let metadata = film::Metadata {

@@ -32,7 +32,7 @@ use crate::render::prepared::FrameSpheres;
 use crate::render::{
     Accel, AovSet, Backend, PixelBounds, Prepared, Progress, RayCounts, RenderOptions, RenderStats,
 };
-use crate::scene::{Animation, RenderOverrides, Scene, Sphere};
+use crate::scene::{Animation, RenderOverrides, RenderSettings, Scene, Sphere};
 
 /// Images below this many pixels are rendered one per worker, side by side: splitting a small
 /// image's rows over all cores costs more in synchronisation than it gains, and leaves cores
@@ -223,8 +223,8 @@ pub enum Event<'a> {
 /// One image, traced, and whether it was written.
 pub struct Rendered<'a> {
     pub job: &'a Job,
-    /// The frame's scene, with the command line's overrides.
-    pub scene: &'a Scene,
+    /// The scene's render settings, with the command line's overrides.
+    pub render: &'a RenderSettings,
     pub stats: RenderStats,
     pub times: StageTimes,
     pub written: Result<(), Error>,
@@ -399,7 +399,7 @@ pub fn run<'a>(
         }
         report(Event::Rendered(Rendered {
             job,
-            scene: prepared.scene(),
+            render: prepared.render_settings(),
             stats,
             times,
             written,

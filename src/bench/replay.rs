@@ -82,7 +82,7 @@ impl ObserverN for Recording {
 /// Records every ray a packet render of `scene` traces, by watching it render the frame (on
 /// the calling thread; the image is thrown away).
 pub fn record(scene: &Scene, bvh: &Bvh) -> Recording {
-    let spheres = SpheresN::new(scene, &bvh.order);
+    let spheres = SpheresN::new(&scene.spheres, scene.camera.position, &bvh.order);
     let backend = PacketBackend::new(scene, &spheres, bvh);
     let primary = PrimaryRays::new(scene, 0);
     let mut recording = Recording::default();
@@ -248,7 +248,7 @@ pub fn replay(
 ) -> Replay {
     let (warmup, runs) = (config.warmup, config.runs);
     let geometry = Geometry::new(&scene.spheres, bvh);
-    let spheres_n = SpheresN::new(scene, &bvh.order);
+    let spheres_n = SpheresN::new(&scene.spheres, scene.camera.position, &bvh.order);
     let geometry_n = GeometryN::new(&spheres_n, bvh);
     let mut kinds = Vec::new();
     'kinds: for kind in RayKind::ALL {
@@ -368,7 +368,7 @@ mod tests {
         for accel in [Accel::None, Accel::Bvh] {
             let (bvh, _) = render::build(&scene, accel);
             let recording = record(&scene, &bvh);
-            let spheres_n = SpheresN::new(&scene, &bvh.order);
+            let spheres_n = SpheresN::new(&scene.spheres, scene.camera.position, &bvh.order);
             let (geometry, geometry_n) = (
                 Geometry::new(&scene.spheres, &bvh),
                 GeometryN::new(&spheres_n, &bvh),
@@ -453,7 +453,7 @@ mod tests {
             (&split, visits(2, 1), visits(2, 1), visits(2, 2)),
         ] {
             let geometry = Geometry::new(&scene.spheres, bvh);
-            let spheres_n = SpheresN::new(&scene, &bvh.order);
+            let spheres_n = SpheresN::new(&scene.spheres, scene.camera.position, &bvh.order);
             let geometry_n = GeometryN::new(&spheres_n, bvh);
             let mut counted = Visits::default();
             assert_eq!(

@@ -15,7 +15,7 @@ use raypack::batch::{
 };
 use raypack::film;
 use raypack::render::{self, Accel, Aov, Backend, PixelBounds, Progress, RenderStats};
-use raypack::scene::Scene;
+use raypack::scene::RenderSettings;
 
 use super::{
     built_in, count, exit_on_signals, load_file, positive_seconds, print, stop_on_signals,
@@ -603,7 +603,7 @@ impl<'a> Reporter<'a> {
         };
         let Rendered {
             job,
-            scene,
+            render,
             stats,
             times,
             written,
@@ -612,7 +612,7 @@ impl<'a> Reporter<'a> {
             return self.fail(job, &error);
         }
         if let Some(events) = self.events {
-            let mut figures = stats.figures(scene, self.backend, self.threads);
+            let mut figures = stats.figures(render, self.backend, self.threads);
             figures.extend(times_json(&times));
             events.print(job, "rendered", figures);
         }
@@ -620,7 +620,7 @@ impl<'a> Reporter<'a> {
         if self.quiet {
             return;
         }
-        let summary = summary_line(&job.path, scene, self.backend, self.threads, &stats);
+        let summary = summary_line(&job.path, render, self.backend, self.threads, &stats);
         if self.single {
             self.println(&summary);
         } else if self.bar.is_none() {
@@ -746,7 +746,7 @@ impl Events<'_> {
 
 fn summary_line(
     output: &Path,
-    scene: &Scene,
+    render: &RenderSettings,
     backend: Backend,
     threads: usize,
     stats: &RenderStats,
@@ -768,8 +768,8 @@ fn summary_line(
     format!(
         "{}: {}x{}{samples} {} ({}) on {}: {accel}{} primary + {} shadow + {} reflection rays in {:.3} s, {}",
         output.display(),
-        scene.render.width,
-        scene.render.height,
+        render.width,
+        render.height,
         backend.name(),
         backend.simd(),
         count(threads, "thread"),

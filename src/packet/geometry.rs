@@ -28,7 +28,7 @@ pub struct GeometryN<'a> {
 
 impl<'a> GeometryN<'a> {
     /// `bvh` must be a tree over the spheres ([`Bvh::linear`] for the plain loop), and
-    /// `spheres` laid out in its order (`SpheresN::new(scene, &bvh.order)`).
+    /// `spheres` laid out in its order (`SpheresN::new(&scene.spheres, camera, &bvh.order)`).
     pub fn new(spheres: &'a SpheresN, bvh: &'a Bvh) -> GeometryN<'a> {
         GeometryN { spheres, bvh }
     }

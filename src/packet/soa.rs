@@ -12,7 +12,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::lanes::{self, gather_records, F32xN, F64x8, Vec3xN, F64_PARTS, LANES};
-use crate::scene::{Scene, Sphere};
+use crate::scene::Sphere;
 
 #[derive(Debug, Clone)]
 pub struct SpheresN {
@@ -100,22 +100,20 @@ fn camera_offset(camera: Vec3, center: Vec3, radius: f32) -> f32 {
 const PREFETCH_AHEAD: usize = 16;
 
 impl SpheresN {
-    /// The spheres of `scene`, their intersection constants in the order `order` lists them
-    /// (a tree's leaf order, `Bvh::order`).
-    pub fn new(scene: &Scene, order: &[u32]) -> SpheresN {
-        let mut spheres = SpheresN {
+    /// A scene's `spheres` seen from a camera at `camera`, their intersection constants in
+    /// the order `order` lists them (a tree's leaf order, `Bvh::order`).
+    pub fn new(spheres: &[Sphere], camera: Vec3, order: &[u32]) -> SpheresN {
+        let mut layout = SpheresN {
             constants: Vec::new(),
             materials: Vec::new(),
         };
-        spheres.lay_out(scene, order);
-        spheres
+        layout.lay_out(spheres, camera, order);
+        layout
     }
 
-    /// Lays out `scene` in `order` again, in place: what [`SpheresN::new`] gives, in the memory
-    /// this layout already has (in parallel on the current rayon pool).
-    pub fn lay_out(&mut self, scene: &Scene, order: &[u32]) {
-        let camera = scene.camera.position;
-        let spheres = &scene.spheres;
+    /// Lays out `spheres` in `order` again, in place: what [`SpheresN::new`] gives, in the
+    /// memory this layout already has (in parallel on the current rayon pool).
+    pub fn lay_out(&mut self, spheres: &[Sphere], camera: Vec3, order: &[u32]) {
         order
             .par_iter()
             .enumerate()

@@ -13,7 +13,7 @@ use super::PixelBounds;
 use crate::accel::Bvh;
 use crate::scalar::trace::Surface;
 use crate::scalar::{Geometry, Ray, RayCounts, RayKind};
-use crate::scene::Scene;
+use crate::scene::{Scene, Sphere};
 
 /// One output variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -204,10 +204,11 @@ fn rows_of<T>(
     (0..height).map(move |_| rows.next())
 }
 
-/// The output variables `set` of the pixels `bounds` of `scene` (nothing when `set` is
-/// empty), traced through `bvh`, and the primary rays that took.
+/// The output variables `set` of the pixels `bounds` of `scene`, whose spheres are `spheres`
+/// (nothing when `set` is empty), traced through `bvh`, and the primary rays that took.
 pub(super) fn trace(
     scene: &Scene,
+    spheres: &[Sphere],
     bvh: &Bvh,
     primary: &PrimaryRays,
     bounds: PixelBounds,
@@ -217,7 +218,7 @@ pub(super) fn trace(
     if set.is_empty() {
         return (Aovs::default(), counts);
     }
-    let geometry = Geometry::new(&scene.spheres, bvh);
+    let geometry = Geometry::new(spheres, bvh);
     let camera = &scene.camera;
     let (width, height) = (bounds.width() as usize, bounds.height() as usize);
     let mut aovs = Aovs::background(set, width * height);

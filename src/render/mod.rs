@@ -18,7 +18,7 @@ use crate::packet::lanes::LANES;
 use crate::packet::trace::ScratchN;
 use crate::packet::{PacketBackend, SpheresN};
 use crate::scalar::{Directions, ScalarBackend};
-use crate::scene::Scene;
+use crate::scene::{RenderSettings, Scene, Sphere};
 
 pub mod aov;
 pub mod prepared;
@@ -131,22 +131,23 @@ impl RenderStats {
         self.rays.total() as f64 / self.elapsed.as_secs_f64().max(1e-9) / 1e6
     }
 
-    /// The figures of this render of `scene` by `backend` on `threads` threads, by the names
+    /// The figures of this render, with the settings `render`, by `backend` on `threads`
+    /// threads, by the names
     /// that the records of `raypack render --stats json` give them: `width`, `height`,
     /// `recursion_depth`, `samples`, `backend`, `simd`, `threads`, `accel`, `build_seconds`,
     /// `bvh_nodes`, `bvh_bytes`, `bvh_sah_cost`, `seconds` (tracing), `rays_primary`,
     /// `rays_shadow`, `rays_reflection` and `mrays_per_s`.
     pub fn figures(
         &self,
-        scene: &Scene,
+        render: &RenderSettings,
         backend: Backend,
         threads: usize,
     ) -> serde_json::Map<String, serde_json::Value> {
         use serde_json::json;
         [
-            ("width", json!(scene.render.width)),
-            ("height", json!(scene.render.height)),
-            ("recursion_depth", json!(scene.render.recursion_depth)),
+            ("width", json!(render.width)),
+            ("height", json!(render.height)),
+            ("recursion_depth", json!(render.recursion_depth)),
             ("samples", json!(self.samples)),
             ("backend", json!(backend.name())),
             ("simd", json!(backend.simd())),
@@ -350,9 +351,19 @@ pub fn render_with_progress(
     let render = || {
         let (bvh, mut accel) = build(scene, options.accel);
         let start = Instant::now();
-        let packet = (options.backend == Backend::Packet).then(|| SpheresN::new(scene, &bvh.order));
+        let camera = scene.camera.position;
+        let packet = (options.backend == Backend::Packet)
+            .then(|| SpheresN::new(&scene.spheres, camera, &bvh.order));
         accel.build += start.elapsed();
-        trace_frame(scene, &bvh, packet.as_ref(), accel, options, progress)
+        trace_frame(
+            scene,
+            &scene.spheres,
+            &bvh,
+            packet.as_ref(),
+            accel,
+            options,
+            progress,
+        )
     };
     if options.threads > 0 {
         return with_threads(options.threads, render)?;
@@ -360,11 +371,13 @@ pub fn render_with_progress(
     render()
 }
 
-/// Traces `scene` through `bvh` as `options` say (the backend is the packet one when `packet`,
-/// `scene`'s spheres in `bvh`'s order, is given), with `accel` for what building it took,
-/// counting into `progress`. A crop outside the image is refused before any ray.
+/// Traces `scene`, whose spheres are `spheres` (its own are not read), through `bvh` as
+/// `options` say (the backend is the packet one when `packet`, `spheres` in `bvh`'s order, is
+/// given), with `accel` for what building it took, counting into `progress`. A crop outside the
+/// image is refused before any ray.
 fn trace_frame(
     scene: &Scene,
+    spheres: &[Sphere],
     bvh: &Bvh,
     packet: Option<&SpheresN>,
     accel: AccelStats,
@@ -378,18 +391,23 @@ fn trace_frame(
     let primary = PrimaryRays::new(scene, options.frame);
     let start = Instant::now();
     let (framebuffer, mut rays) = match packet {
-        None => drive(&primary, bounds, &ScalarBackend::new(scene, bvh), progress),
-        Some(spheres) => drive(
+        None => drive(
             &primary,
             bounds,
-            &PacketBackend::new(scene, spheres, bvh),
+            &ScalarBackend::new(scene, spheres, bvh),
+            progress,
+        ),
+        Some(packet) => drive(
+            &primary,
+            bounds,
+            &PacketBackend::new(scene, packet, bvh),
             progress,
         ),
     };
     if progress.is_cancelled() {
         return Err(crate::Error::Cancelled);
     }
-    let (aovs, aov_rays) = aov::trace(scene, bvh, &primary, bounds, options.aovs);
+    let (aovs, aov_rays) = aov::trace(scene, spheres, bvh, &primary, bounds, options.aovs);
     rays = rays + aov_rays;
     let stats = RenderStats {
         rays,

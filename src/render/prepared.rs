@@ -4,6 +4,9 @@
 //! spheres and their packet layout. [`Prepared::update`] moves it to another frame doing only
 //! what that frame changes:
 //!
+//! * spheres that no frame changes are the animation's own, read where they are (a copy of 10^7
+//!   spheres took 0.19 s and 400 MB of fresh memory); only keyframes and per-frame sphere files
+//!   give a batch a copy of its own;
 //! * a camera that moves rewrites the primary rays' per-sphere offsets, nothing else: the tree
 //!   is padded for rays from anywhere in the box of every camera position and sphere of the
 //!   animation (see `accel`), so it serves every frame without a rebuild;
@@ -18,13 +21,14 @@
 
 use std::time::{Duration, Instant};
 
+use glam::Vec3;
 use rayon::prelude::*;
 
 use super::{trace_frame, Accel, AccelStats, Backend, Progress, RenderOptions, Rendered};
 use crate::accel::{ray_origin_bounds, Aabb, BuildOptions, Bvh, Placement};
 use crate::error::SceneError;
 use crate::packet::SpheresN;
-use crate::scene::{Animation, RenderOverrides, Scene, Sphere};
+use crate::scene::{Animation, RenderOverrides, RenderSettings, Scene, Sphere};
 
 /// How far refits may let a tree's SAH cost grow, relative to its cost when built, before the
 /// next frame rebuilds it instead (measured on per-frame sphere files of drifting spheres: see
@@ -36,10 +40,12 @@ pub struct Prepared<'a> {
     animation: &'a Animation,
     accel: Accel,
     backend: Backend,
-    /// The frame [`Prepared::scene`] holds; `None` before the first, or after a frame that
+    /// The frame the scene and spheres are at; `None` before the first, or after a frame that
     /// could not be read.
     frame: Option<u32>,
+    /// The current frame's scene but for its spheres, which are `spheres` (its own are empty).
     scene: Scene,
+    spheres: Spheres<'a>,
     /// How many of the scene's spheres are the same on every frame but for keyframes: those
     /// of the scene file and its static sphere files. Per-frame files' spheres follow them.
     fixed_spheres: usize,
@@ -50,6 +56,31 @@ pub struct Prepared<'a> {
     moved: Vec<u32>,
     /// Memory for reading per-frame sphere files.
     spare: Vec<Sphere>,
+}
+
+/// The spheres of the current frame.
+enum Spheres<'a> {
+    /// The animation's own, which no frame changes.
+    Shared(&'a [Sphere]),
+    /// A copy that frames change: by keyframes, or read from per-frame sphere files.
+    Own(Vec<Sphere>),
+}
+
+impl Spheres<'_> {
+    fn get(&self) -> &[Sphere] {
+        match self {
+            Spheres::Shared(spheres) => spheres,
+            Spheres::Own(spheres) => spheres,
+        }
+    }
+
+    /// The copy frames change; only an animation whose frames change spheres has one.
+    fn own(&mut self) -> &mut Vec<Sphere> {
+        match self {
+            Spheres::Own(spheres) => spheres,
+            Spheres::Shared(_) => unreachable!("spheres no frame changes are never written"),
+        }
+    }
 }
 
 /// The tree over a frame's spheres, and what keeps it up to date.
@@ -112,17 +143,23 @@ impl<'a> Prepared<'a> {
         backend: Backend,
     ) -> Prepared<'a> {
         let source = animation.scene();
-        // The spheres copied in parallel: copying 10^7 of them (400 MB, every page faulted in)
-        // on one thread took 0.35 s, on two 0.21 s.
+        let changed = animation.moving_spheres().len() > 0 || !animation.frame_files().is_empty();
+        let spheres = if changed {
+            // Copied in parallel: copying 10^7 spheres (400 MB, every page faulted in) on one
+            // thread took 0.35 s, on two 0.21 s.
+            Spheres::Own(source.spheres.par_iter().copied().collect())
+        } else {
+            Spheres::Shared(&source.spheres)
+        };
         let scene = Scene {
             render: source.render.clone(),
             camera: source.camera,
-            spheres: source.spheres.par_iter().copied().collect(),
+            spheres: Vec::new(),
             lights: source.lights.clone(),
         }
         .with_overrides(&overrides);
         let (low, high) = animation.keyed_bounds();
-        let keyed_origins = ray_origin_bounds(&scene.spheres, scene.camera.position).union(Aabb {
+        let keyed_origins = ray_origin_bounds(spheres.get(), scene.camera.position).union(Aabb {
             min: low,
             max: high,
         });
@@ -131,8 +168,9 @@ impl<'a> Prepared<'a> {
             accel,
             backend,
             frame: None,
-            fixed_spheres: scene.spheres.len(),
+            fixed_spheres: spheres.get().len(),
             scene,
+            spheres,
             keyed_origins,
             tree: None,
             moved: Vec::new(),
@@ -140,9 +178,9 @@ impl<'a> Prepared<'a> {
         }
     }
 
-    /// The scene of the current frame.
-    pub fn scene(&self) -> &Scene {
-        &self.scene
+    /// The render settings of the animation, as the command line overrides them.
+    pub fn render_settings(&self) -> &RenderSettings {
+        &self.scene.render
     }
 
     /// Brings the scene, the tree and the layout to `frame`. On an error (a per-frame sphere
@@ -187,15 +225,17 @@ impl<'a> Prepared<'a> {
         self.moved.clear();
         for index in animation.moving_spheres() {
             let sphere = animation.sphere_at(index, frame);
-            if first || sphere != self.scene.spheres[index] {
-                self.scene.spheres[index] = sphere;
+            let spheres = self.spheres.own();
+            if first || sphere != spheres[index] {
+                spheres[index] = sphere;
                 self.moved.push(index as u32);
             }
         }
         let per_frame = !animation.frame_files().is_empty();
         if per_frame {
-            self.scene.spheres.truncate(self.fixed_spheres);
-            self.scene.spheres.extend_from_slice(frame_spheres);
+            let spheres = self.spheres.own();
+            spheres.truncate(self.fixed_spheres);
+            spheres.extend_from_slice(frame_spheres);
         }
 
         // Checked for every frame by the loader; a hand-built degenerate aim keeps the scene's.
@@ -204,22 +244,30 @@ impl<'a> Prepared<'a> {
             .unwrap_or(animation.scene().camera);
         let camera_moved = camera.position != self.scene.camera.position;
         self.scene.camera = camera;
+        let spheres = self.spheres.get();
         let origins = if per_frame {
-            let frame_spheres = &self.scene.spheres[self.fixed_spheres..];
+            let frame_spheres = &spheres[self.fixed_spheres..];
             self.keyed_origins
                 .union(ray_origin_bounds(frame_spheres, camera.position))
         } else {
             self.keyed_origins.union(Aabb::point(camera.position))
         };
-        let accel = self.accel.resolve(self.scene.spheres.len());
+        let accel = self.accel.resolve(spheres.len());
         let rebuild = match &self.tree {
             None => true,
-            Some(tree) => tree.accel != accel || tree.bvh.order.len() != self.scene.spheres.len(),
+            Some(tree) => tree.accel != accel || tree.bvh.order.len() != spheres.len(),
         };
         if rebuild {
             self.tree = Some(self.build(accel, origins));
         } else if let Some(tree) = &mut self.tree {
-            let refitted = tree.update(&self.scene, &self.moved, per_frame, camera_moved, origins);
+            let refitted = tree.update(
+                spheres,
+                camera.position,
+                &self.moved,
+                per_frame,
+                camera_moved,
+                origins,
+            );
             if refitted {
                 tree.cost = tree.bvh.sah_cost();
             }
@@ -237,7 +285,7 @@ impl<'a> Prepared<'a> {
 
     /// A new tree over the current spheres, for rays from `origins`, with its layout.
     fn build(&self, accel: Accel, origins: Aabb) -> Tree {
-        let spheres = &self.scene.spheres;
+        let spheres = self.spheres.get();
         let bvh = match accel {
             Accel::Bvh => Bvh::build_for(spheres, &origins, &BuildOptions::default()),
             _ => Bvh::linear(spheres),
@@ -260,7 +308,7 @@ impl<'a> Prepared<'a> {
             built_cost: cost,
             cost,
             packet: (self.backend == Backend::Packet)
-                .then(|| SpheresN::new(&self.scene, &bvh.order)),
+                .then(|| SpheresN::new(spheres, self.scene.camera.position, &bvh.order)),
             bvh,
             accel,
             origins,
@@ -299,6 +347,7 @@ impl<'a> Prepared<'a> {
         };
         trace_frame(
             &self.scene,
+            self.spheres.get(),
             &tree.bvh,
             tree.packet.as_ref(),
             accel,
@@ -309,18 +358,18 @@ impl<'a> Prepared<'a> {
 }
 
 impl Tree {
-    /// Brings the tree and the layout to `scene`, whose spheres are as many as the tree's:
-    /// `moved` changed by keyframes, every one past the fixed ones if `per_frame`, and rays
-    /// start anywhere in `origins`. Whether the tree was refitted.
+    /// Brings the tree and the layout to `spheres`, as many as the tree's, seen from a camera
+    /// at `camera`: `moved` changed by keyframes, every one past the fixed ones if `per_frame`,
+    /// and rays start anywhere in `origins`. Whether the tree was refitted.
     fn update(
         &mut self,
-        scene: &Scene,
+        spheres: &[Sphere],
+        camera: Vec3,
         moved: &[u32],
         per_frame: bool,
         camera_moved: bool,
         origins: Aabb,
     ) -> bool {
-        let spheres = &scene.spheres;
         let grown = !self.origins.contains(&origins);
         if grown {
             self.origins = self.origins.union(origins);
@@ -335,10 +384,9 @@ impl Tree {
                 _ => self.bvh.refit_for(spheres, &self.origins),
             }
         }
-        let camera = scene.camera.position;
         if let Some(packet) = &mut self.packet {
             if per_frame {
-                packet.lay_out(scene, &self.bvh.order);
+                packet.lay_out(spheres, camera, &self.bvh.order);
             } else {
                 if camera_moved {
                     packet.move_camera(camera);
@@ -366,9 +414,17 @@ mod tests {
     /// Every sphere's padded box, for the frame's true ray origins, lies in its leaf's box and
     /// so in every box above it, and the packet layout is the one a fresh layout of the tree's
     /// order gives: what the traversals rely on.
+    /// The whole scene `prepared` holds for its current frame.
+    fn frame_scene(prepared: &Prepared) -> Scene {
+        Scene {
+            spheres: prepared.spheres.get().to_vec(),
+            ..prepared.scene.clone()
+        }
+    }
+
     #[track_caller]
     fn assert_consistent(prepared: &Prepared, frame: u32) {
-        let scene = prepared.scene();
+        let scene = &frame_scene(prepared);
         let tree = prepared.tree.as_ref().unwrap();
         let origins = ray_origin_bounds(&scene.spheres, scene.camera.position);
         assert!(tree.origins.contains(&origins), "frame {frame}");
@@ -387,7 +443,7 @@ mod tests {
                 }
             }
         }
-        let fresh = SpheresN::new(scene, &tree.bvh.order);
+        let fresh = SpheresN::new(&scene.spheres, scene.camera.position, &tree.bvh.order);
         let packet = tree.packet.as_ref().unwrap();
         let bits = |spheres: &SpheresN| -> Vec<[u32; 8]> {
             let constants = spheres.constants.iter().map(|c| {
@@ -402,6 +458,18 @@ mod tests {
             bits(packet) == bits(&fresh),
             "frame {frame}: the layout went stale"
         );
+    }
+
+    /// Brings `prepared` to `frame` and checks it against `animation`'s plain scene of it.
+    #[track_caller]
+    fn update_and_check(prepared: &mut Prepared, animation: &Animation, frame: u32) {
+        prepared.update(frame).unwrap();
+        assert_eq!(
+            frame_scene(prepared),
+            animation.scene_at(frame),
+            "frame {frame}"
+        );
+        assert_consistent(prepared, frame);
     }
 
     fn track<T: crate::scene::animation::Interpolate>(keys: &[(u32, T)]) -> Track<T> {
@@ -437,13 +505,34 @@ mod tests {
         prepared.update(0).unwrap();
         let order = prepared.tree.as_ref().unwrap().bvh.order.clone();
         for frame in [1, 4, 2, 3, 0] {
-            prepared.update(frame).unwrap();
-            assert_eq!(prepared.scene, animation.scene_at(frame), "frame {frame}");
-            assert_consistent(&prepared, frame);
+            update_and_check(&mut prepared, &animation, frame);
             // One tree for every frame: refitted, never rebuilt (its order would change).
             assert!(
                 prepared.tree.as_ref().unwrap().bvh.order == order,
                 "frame {frame}"
+            );
+        }
+    }
+
+    #[test]
+    fn spheres_no_frame_changes_are_the_animations_own_not_a_copy() {
+        let scene = field_scene(4, 500, 32, 24, 2);
+        let camera = track(&[
+            (0, scene.camera.position),
+            (3, Vec3::new(10.0, 40.0, -30.0)),
+        ]);
+        let animation = Animation::new(scene, 4, camera, Aim::Fixed, Vec::new());
+        let mut prepared = Prepared::new(
+            &animation,
+            RenderOverrides::default(),
+            Accel::Bvh,
+            Backend::Packet,
+        );
+        for frame in [0, 3, 1] {
+            update_and_check(&mut prepared, &animation, frame);
+            assert!(
+                std::ptr::eq(prepared.spheres.get(), animation.scene().spheres.as_slice()),
+                "frame {frame}: the spheres were copied"
             );
         }
     }
@@ -499,7 +588,7 @@ mod tests {
         for frame in 0..4 {
             prepared.update(frame).unwrap();
             assert_eq!(
-                prepared.scene,
+                frame_scene(&prepared),
                 animation.load_frame(frame).unwrap(),
                 "frame {frame}"
             );

@@ -17,10 +17,10 @@ pub struct Frame<'a> {
 }
 
 impl<'a> Frame<'a> {
-    /// `scene` traced through `bvh`, a tree over its spheres.
-    pub fn new(scene: &'a Scene, bvh: &'a Bvh) -> Frame<'a> {
+    /// `scene`, whose spheres are `spheres`, traced through `bvh`, a tree over them.
+    pub fn new(scene: &'a Scene, spheres: &'a [Sphere], bvh: &'a Bvh) -> Frame<'a> {
         Frame {
-            geometry: Geometry::new(&scene.spheres, bvh),
+            geometry: Geometry::new(spheres, bvh),
             lights: &scene.lights,
             settings: &scene.render,
         }
@@ -112,10 +112,11 @@ pub struct ScalarBackend<'a> {
 }
 
 impl<'a> ScalarBackend<'a> {
-    /// The backend for `scene`, tracing through `bvh`, a tree over its spheres.
-    pub fn new(scene: &'a Scene, bvh: &'a Bvh) -> Self {
+    /// The backend for `scene`, whose spheres are `spheres` (its own are not read), tracing
+    /// through `bvh`, a tree over them.
+    pub fn new(scene: &'a Scene, spheres: &'a [Sphere], bvh: &'a Bvh) -> Self {
         ScalarBackend {
-            frame: Frame::new(scene, bvh),
+            frame: Frame::new(scene, spheres, bvh),
             camera: &scene.camera,
         }
     }
