@@ -35,8 +35,18 @@ pub const F64_PARTS: usize = LANES / 8;
 /// compares, blends and tests; otherwise it is a vector of all-ones or all-zeros lanes, as AVX2
 /// compares and blends. Comparisons of `F32xN`, `U32xN` and `I32xN` lanes convert into it, so
 /// one mask can select floats, integers and vectors alike.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy)]
 pub struct MaskN(MaskBits);
+
+impl PartialEq for MaskN {
+    /// The same lanes set. (Not the lanes' floats: a set AVX2 lane is all ones, a NaN, which
+    /// equals nothing, not even itself.)
+    fn eq(&self, other: &MaskN) -> bool {
+        self.bits() == other.bits()
+    }
+}
+
+impl Eq for MaskN {}
 
 #[cfg(target_feature = "avx512f")]
 type MaskBits = u16;
@@ -500,6 +510,9 @@ mod tests {
         assert_eq!(MaskN::first_lanes(3).count(), 3);
         assert_eq!(MaskN::first_lanes(LANES).count(), LANES as u64);
         assert_eq!(MaskN::NONE.count(), 0);
+        assert_eq!(MaskN::first_lanes(3), MaskN::first_lanes(3));
+        assert_ne!(MaskN::first_lanes(3), MaskN::first_lanes(2));
+        assert_eq!(MaskN::NONE, MaskN::first_lanes(0));
         assert_eq!((!MaskN::first_lanes(3)).bits(), all_lanes & !0b111);
         let picked = MaskN::first_lanes(2)
             .select(F32xN::ONE, F32xN::ZERO)
