@@ -477,14 +477,18 @@ pub fn work(inputs: &[Input], jobs: &[Job], settings: &Settings) -> u64 {
         .sum()
 }
 
-/// What a worker takes for each sphere of the scene it prepares: its copy of the sphere, up to
-/// two tree nodes (a tree of one sphere a leaf) and the sphere's place in the tree's order, and
-/// the packet layout's constants and shading record.
-pub const PREPARED_BYTES_PER_SPHERE: u64 = (std::mem::size_of::<Sphere>()
-    + 2 * std::mem::size_of::<crate::accel::Node>()
+/// What a worker takes for each sphere of the scene it prepares: up to two tree nodes (a tree
+/// of one sphere a leaf) and the sphere's place in the tree's order, and the packet layout's
+/// constants and shading record; and [`COPIED_BYTES_PER_SPHERE`] more where frames change the
+/// spheres.
+pub const PREPARED_BYTES_PER_SPHERE: u64 = (2 * std::mem::size_of::<crate::accel::Node>()
     + std::mem::size_of::<u32>()
     + std::mem::size_of::<crate::packet::soa::SphereConstants>()
     + std::mem::size_of::<[f32; 8]>()) as u64;
+
+/// A worker's copy of a sphere, which it keeps only where frames change the spheres
+/// ([`Animation::changes_spheres`]); others it reads where the scene holds them.
+pub const COPIED_BYTES_PER_SPHERE: u64 = std::mem::size_of::<Sphere>() as u64;
 
 /// The memory a batch takes at most beyond what the process holds when it starts: the images
 /// of one scene, which need the most.
@@ -502,8 +506,9 @@ pub struct MemoryNeed {
 
 /// What rendering `jobs` of `inputs` on `threads` workers takes at most: for each image, its
 /// framebuffer and AOV planes (the encoders read them a row at a time and keep no copy) and
-/// the worker's prepared copy of the scene's spheres, times the images held at once. The
-/// spheres of per-frame sphere files are not known before they are read, and not counted.
+/// the worker's tree and layout over the scene's spheres (and its copy of them, where frames
+/// change them), times the images held at once. The spheres of per-frame sphere files are not
+/// known before they are read, and not counted.
 /// `None` when there is no job.
 pub fn memory_needed(
     inputs: &[Input],
@@ -525,7 +530,12 @@ pub fn memory_needed(
             let (width, height) = settings.traced_size(scene);
             let pixels = u64::from(width) * u64::from(height);
             let spheres = scene.spheres.len() as u64;
-            let image = pixels * bytes_per_pixel + spheres * PREPARED_BYTES_PER_SPHERE;
+            let per_sphere = if input.animation.changes_spheres() {
+                PREPARED_BYTES_PER_SPHERE + COPIED_BYTES_PER_SPHERE
+            } else {
+                PREPARED_BYTES_PER_SPHERE
+            };
+            let image = pixels * bytes_per_pixel + spheres * per_sphere;
             let at_once = if settings.is_small(input) {
                 side_by_side
             } else {
@@ -655,9 +665,9 @@ mod tests {
         assert!(refused(&long, None, "{scene}{frame}.png").contains("more than the 4000000"));
     }
 
-    #[test]
-    fn the_memory_a_batch_needs_counts_the_planes_asked_for_and_the_images_at_once() {
-        let settings = |aovs: AovSet, width: u32, height: u32| Settings {
+    /// The settings of a batch of images of `width` x `height` with the planes `aovs`.
+    fn settings(aovs: AovSet, width: u32, height: u32) -> Settings {
+        Settings {
             backend: Backend::Packet,
             accel: Accel::Auto,
             overrides: RenderOverrides {
@@ -669,7 +679,11 @@ mod tests {
             keep_going: false,
             crop: None,
             record_render_time: false,
-        };
+        }
+    }
+
+    #[test]
+    fn the_memory_a_batch_needs_counts_the_planes_asked_for_and_the_images_at_once() {
         let inputs = [input("a", 4)];
         let pattern = OutputPattern::parse("{frame}.exr").unwrap();
         let jobs = plan(&inputs, None, &pattern).unwrap();
@@ -714,5 +728,40 @@ mod tests {
             &pattern
         )
         .is_ok());
+    }
+
+    #[test]
+    fn a_worker_copies_the_spheres_only_where_frames_change_them() {
+        let scene = |keyframe: &str| {
+            let spheres = (0..10)
+                .map(|i| {
+                    format!("[[spheres]]\nname = \"s{i}\"\ncenter = [{i}, 0, 3]\nradius = 1\ncolor = [9, 9, 9]\n")
+                })
+                .collect::<String>();
+            let source = format!(
+                "[render]\nwidth = 8\nheight = 6\n{spheres}[animation]\nframes = 2\n{keyframe}"
+            );
+            Input {
+                name: "s.toml".to_owned(),
+                stem: "s".to_owned(),
+                animation: parse_animation(&source, "s").unwrap(),
+                load: Duration::ZERO,
+            }
+        };
+        let still = scene("");
+        let moving = scene("[[animation.spheres]]\nname = \"s3\"\nframe = 1\ncenter = [3, 1, 3]\n");
+        let pattern = OutputPattern::parse("{frame}.png").unwrap();
+        let need = |input: Input| {
+            let inputs = [input];
+            let jobs = plan(&inputs, None, &pattern).unwrap();
+            memory_needed(&inputs, &jobs, &settings(AovSet::NONE, 8, 6), 1)
+                .unwrap()
+                .bytes
+        };
+        let pixels = 12 * 8 * 6;
+        // 10 spheres: two nodes, an order entry, the packet constants and shading record each,
+        // and a sphere copied where a keyframe moves one.
+        assert_eq!(need(still), pixels + 10 * (64 + 4 + 32 + 32));
+        assert_eq!(need(moving), pixels + 10 * (64 + 4 + 32 + 32 + 40));
     }
 }

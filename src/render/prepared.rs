@@ -143,8 +143,7 @@ impl<'a> Prepared<'a> {
         backend: Backend,
     ) -> Prepared<'a> {
         let source = animation.scene();
-        let changed = animation.moving_spheres().len() > 0 || !animation.frame_files().is_empty();
-        let spheres = if changed {
+        let spheres = if animation.changes_spheres() {
             // Copied in parallel: copying 10^7 spheres (400 MB, every page faulted in) on one
             // thread took 0.35 s, on two 0.21 s.
             Spheres::Own(source.spheres.par_iter().copied().collect())

@@ -273,6 +273,12 @@ impl Animation {
         &self.frame_files
     }
 
+    /// Whether some frame's spheres differ from the scene's: keyframes move or recolour some,
+    /// or per-frame sphere files give them.
+    pub fn changes_spheres(&self) -> bool {
+        !self.spheres.is_empty() || !self.frame_files.is_empty()
+    }
+
     /// The indices of the spheres that keyframes move (or recolour), ascending.
     pub fn moving_spheres(&self) -> impl ExactSizeIterator<Item = usize> + '_ {
         self.spheres.iter().map(|&(index, _)| index)
