@@ -502,6 +502,10 @@ pub struct MemoryNeed {
     pub at_once: u64,
     /// What one of them takes for each pixel: the framebuffer and the AOV planes.
     pub bytes_per_pixel: u64,
+    /// The spheres counted, and what one of them takes for each (see
+    /// [`PREPARED_BYTES_PER_SPHERE`]).
+    pub spheres: u64,
+    pub bytes_per_sphere: u64,
 }
 
 /// What rendering `jobs` of `inputs` on `threads` workers takes at most: for each image, its
@@ -547,6 +551,8 @@ pub fn memory_needed(
                 size: (width, height),
                 at_once,
                 bytes_per_pixel,
+                spheres,
+                bytes_per_sphere: per_sphere,
             }
         })
         .max_by_key(|need| need.bytes)

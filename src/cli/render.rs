@@ -449,8 +449,17 @@ fn check_memory(
         1 => String::new(),
         n => format!(", {n} images side by side"),
     };
+    // A scene of millions of spheres needs its memory for them more than for its pixels.
+    let spheres = match need.spheres {
+        0 => String::new(),
+        n => format!(
+            ", and {} bytes a sphere for {}",
+            need.bytes_per_sphere,
+            count(n as usize, "sphere")
+        ),
+    };
     Err(anyhow::anyhow!(
-        "{}: a {}x{} image needs about {} of memory ({} bytes a pixel for the framebuffer{}{at_once}), \
+        "{}: a {}x{} image needs about {} of memory ({} bytes a pixel for the framebuffer{}{spheres}{at_once}), \
          but only {} is available: {}; render it smaller (--width, --height){} or where there is more memory",
         inputs[need.input].name,
         need.size.0,
