@@ -410,9 +410,6 @@ mod tests {
     use crate::scene::animation::{Aim, SphereTracks, Track};
     use crate::scene::random::field_scene;
 
-    /// Every sphere's padded box, for the frame's true ray origins, lies in its leaf's box and
-    /// so in every box above it, and the packet layout is the one a fresh layout of the tree's
-    /// order gives: what the traversals rely on.
     /// The whole scene `prepared` holds for its current frame.
     fn frame_scene(prepared: &Prepared) -> Scene {
         Scene {
@@ -421,6 +418,9 @@ mod tests {
         }
     }
 
+    /// Every sphere's padded box, for the frame's true ray origins, lies in its leaf's box and
+    /// so in every box above it, and the packet layout is the one a fresh layout of the tree's
+    /// order gives: what the traversals rely on.
     #[track_caller]
     fn assert_consistent(prepared: &Prepared, frame: u32) {
         let scene = &frame_scene(prepared);
