@@ -132,11 +132,10 @@ impl RenderStats {
     }
 
     /// The figures of this render, with the settings `render`, by `backend` on `threads`
-    /// threads, by the names
-    /// that the records of `raypack render --stats json` give them: `width`, `height`,
-    /// `recursion_depth`, `samples`, `backend`, `simd`, `threads`, `accel`, `build_seconds`,
-    /// `bvh_nodes`, `bvh_bytes`, `bvh_sah_cost`, `seconds` (tracing), `rays_primary`,
-    /// `rays_shadow`, `rays_reflection` and `mrays_per_s`.
+    /// threads, by the names that the records of `raypack render --stats json` give them:
+    /// `width`, `height`, `recursion_depth`, `samples`, `backend`, `simd`, `threads`, `accel`,
+    /// `build_seconds`, `bvh_nodes`, `bvh_bytes`, `bvh_sah_cost`, `seconds` (tracing),
+    /// `rays_primary`, `rays_shadow`, `rays_reflection` and `mrays_per_s`.
     pub fn figures(
         &self,
         render: &RenderSettings,

@@ -5,7 +5,7 @@
 //! what that frame changes:
 //!
 //! * spheres that no frame changes are the animation's own, read where they are (a copy of 10^7
-//!   spheres took 0.19 s and 400 MB of fresh memory); only keyframes and per-frame sphere files
+//!   spheres took 0.2 s and 400 MB of fresh memory); only keyframes and per-frame sphere files
 //!   give a batch a copy of its own;
 //! * a camera that moves rewrites the primary rays' per-sphere offsets, nothing else: the tree
 //!   is padded for rays from anywhere in the box of every camera position and sphere of the
