@@ -12,6 +12,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::lanes::{self, gather_records, F32xN, F64x8, Vec3xN, F64_PARTS, LANES};
+use crate::scalar::intersect::offset_c_of;
 use crate::scene::Sphere;
 
 #[derive(Debug, Clone)]
@@ -34,7 +35,9 @@ pub struct SphereConstants {
     pub radius: f32,
     /// `r^2`, rounded to f32 as the scalar code computes it.
     pub radius_squared: f32,
-    /// The offset of the camera position: the same for every primary ray of the frame.
+    /// The offset of the camera position: the same for every primary ray of the frame. It is
+    /// the scalar `offset_c_of` of the camera, which is what [`offset_c_n`] gives each lane
+    /// (the same operations in the same order), without widening a whole packet for one origin.
     pub camera_offset: f32,
 }
 
@@ -83,15 +86,9 @@ impl SphereConstants {
             id,
             radius: sphere.radius,
             radius_squared: sphere.radius * sphere.radius,
-            camera_offset: camera_offset(camera, sphere.center, sphere.radius),
+            camera_offset: offset_c_of(camera, sphere.center, sphere.radius),
         }
     }
-}
-
-/// The offset of a primary ray from `camera`: what [`offset_c_n`] gives each lane (the same
-/// operations in the same order), for one origin, without widening a whole packet for it.
-fn camera_offset(camera: Vec3, center: Vec3, radius: f32) -> f32 {
-    crate::scalar::intersect::offset_c_of(camera, center, radius)
 }
 
 /// How far ahead in the tree's order [`SpheresN::lay_out`] asks for spheres: the order is a
@@ -133,7 +130,7 @@ impl SpheresN {
     /// The primary rays' offsets for a camera moved to `camera`, the rest kept.
     pub fn move_camera(&mut self, camera: Vec3) {
         self.constants.par_iter_mut().for_each(|constants| {
-            constants.camera_offset = camera_offset(camera, constants.center, constants.radius);
+            constants.camera_offset = offset_c_of(camera, constants.center, constants.radius);
         });
     }
 
