@@ -62,6 +62,7 @@ pub(super) fn build(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) 
         .par_iter()
         .map(|sphere| Box3::from(sphere_bounds(sphere, origin_reach(origins, sphere.center))))
         .collect();
+    let mut bin_of = vec![0; boxes.len()];
     let extent = Extent::of(&boxes);
     let builder = Builder {
         max_leaf: options.max_leaf as usize,
@@ -72,6 +73,7 @@ pub(super) fn build(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) 
         NodeSpheres {
             boxes: &mut boxes,
             indices: &mut order,
+            bin_of: &mut bin_of,
             begin: 0,
             extent,
         },
@@ -169,10 +171,12 @@ impl Extent {
 
     fn of(boxes: &[Box3]) -> Extent {
         let mut extent = Extent::EMPTY;
+        // Nothing to note of each sphere: a slice of `()`, which takes no memory.
         pass(
             boxes,
+            &mut vec![(); boxes.len()],
             &mut extent,
-            |extent, chunk| chunk.iter().for_each(|b| extent.add(b)),
+            |extent, chunk, _| chunk.iter().for_each(|b| extent.add(b)),
             || Extent::EMPTY,
             Extent::union,
         );
@@ -180,25 +184,29 @@ impl Extent {
     }
 }
 
-/// One pass over `boxes` that `visit`s them into `result`, which must start as `empty()`.
-/// Large nodes are split across threads: chunks are visited into fresh `empty()` values and
-/// combined with `merge`, which must be exact (min, max, integer sums) so that how the chunks
-/// are combined cannot change the result.
-fn pass<T: Send>(
+/// One pass over `boxes` that `visit`s them into `result`, which must start as `empty()`,
+/// with `notes`, one for each sphere, for the visit to write. Large nodes are split across
+/// threads: chunks are visited into fresh `empty()` values and combined with `merge`, which
+/// must be exact (min, max, integer sums) so that how the chunks are combined cannot change
+/// the result.
+fn pass<T: Send, N: Send>(
     boxes: &[Box3],
+    notes: &mut [N],
     result: &mut T,
-    visit: impl Fn(&mut T, &[Box3]) + Sync,
+    visit: impl Fn(&mut T, &[Box3], &mut [N]) + Sync,
     empty: impl Fn() -> T + Sync,
     merge: impl Fn(T, T) -> T + Sync,
 ) {
+    debug_assert_eq!(boxes.len(), notes.len());
     if boxes.len() < PARALLEL_PASS {
-        visit(result, boxes);
+        visit(result, boxes, notes);
     } else {
         *result = boxes
             .par_chunks(PASS_CHUNK)
-            .map(|chunk| {
+            .zip(notes.par_chunks_mut(PASS_CHUNK))
+            .map(|(chunk, notes)| {
                 let mut part = empty();
-                visit(&mut part, chunk);
+                visit(&mut part, chunk, notes);
                 part
             })
             .reduce(&empty, &merge);
@@ -299,19 +307,27 @@ impl Bins {
         self.bins[..used].fill(Bin::EMPTY);
     }
 
-    fn add(&mut self, boxes: &[Box3], binning: &Binning) {
+    /// Adds the spheres of `boxes` to their bins, noting each one's bin in `bin_of`.
+    fn add(&mut self, boxes: &[Box3], bin_of: &mut [u8], binning: &Binning) {
         match binning.axis {
-            0 => self.add_along::<0>(boxes, binning),
-            1 => self.add_along::<1>(boxes, binning),
-            _ => self.add_along::<2>(boxes, binning),
+            0 => self.add_along::<0>(boxes, bin_of, binning),
+            1 => self.add_along::<1>(boxes, bin_of, binning),
+            _ => self.add_along::<2>(boxes, bin_of, binning),
         }
     }
 
     /// [`Bins::add`] along `AXIS`, the binning's axis: a loop of its own for each axis, which
     /// keeps the choice of the centre's coordinate out of it.
-    fn add_along<const AXIS: usize>(&mut self, boxes: &[Box3], binning: &Binning) {
-        for b in boxes {
-            let bin = &mut self.bins[binning.bin::<AXIS>(b)];
+    fn add_along<const AXIS: usize>(
+        &mut self,
+        boxes: &[Box3],
+        bin_of: &mut [u8],
+        binning: &Binning,
+    ) {
+        for (b, noted) in boxes.iter().zip(bin_of) {
+            let index = binning.bin::<AXIS>(b);
+            *noted = index as u8;
+            let bin = &mut self.bins[index];
             bin.extent.add(b);
             bin.count += 1;
         }
@@ -324,23 +340,6 @@ impl Bins {
             bin.count += other.count;
         }
         self
-    }
-}
-
-/// A split plane: spheres whose centre's bin is below `bin` go left.
-#[derive(Debug, Clone, Copy)]
-struct Plane {
-    binning: Binning,
-    bin: usize,
-}
-
-impl Plane {
-    /// Whether the sphere's bin ([`Binning::bin`]) is below `bin`, by the same operations
-    /// without the last two: for a whole `bin` from 1 to the last bin, neither clamping `x >=
-    /// 0` to the last bin nor truncating it changes whether it is below `bin`. (`max` turns a
-    /// NaN into 0 as it does there.)
-    fn goes_left<const AXIS: usize>(&self, sphere: &Box3) -> bool {
-        self.binning.offset::<AXIS>(sphere).max(0.0) < self.bin as f32
     }
 }
 
@@ -414,6 +413,9 @@ fn index(i: usize) -> u32 {
 struct NodeSpheres<'a> {
     boxes: &'a mut [Box3],
     indices: &'a mut [u32],
+    /// Scratch space: each sphere's bin in its node's binning, which [`Builder::split`] notes
+    /// as it bins them and partitions them by.
+    bin_of: &'a mut [u8],
     begin: u32,
     extent: Extent,
 }
@@ -443,16 +445,19 @@ impl<'a> NodeSpheres<'a> {
     ) -> (NodeSpheres<'a>, NodeSpheres<'a>) {
         let (left_boxes, right_boxes) = self.boxes.split_at_mut(mid);
         let (left_indices, right_indices) = self.indices.split_at_mut(mid);
+        let (left_bins, right_bins) = self.bin_of.split_at_mut(mid);
         (
             NodeSpheres {
                 boxes: left_boxes,
                 indices: left_indices,
+                bin_of: left_bins,
                 begin: self.begin,
                 extent: left,
             },
             NodeSpheres {
                 boxes: right_boxes,
                 indices: right_indices,
+                bin_of: right_bins,
                 begin: self.begin + index(mid),
                 extent: right,
             },
@@ -506,6 +511,9 @@ impl Builder {
 
     /// Partitions the spheres of a node at `depth` into two non-empty halves, or gives them
     /// back as a leaf. `bins` is scratch space.
+    // The leaf's spheres are handed back as they came, a few slices and their extent, on the
+    // stack: boxing them would allocate once a leaf.
+    #[allow(clippy::result_large_err)]
     fn split<'a>(
         &self,
         depth: usize,
@@ -518,20 +526,14 @@ impl Builder {
         // Past SAH_DEPTH (a pathological layout, such as sizes growing geometrically, where
         // each plane cuts off a few spheres) the range is halved, so the tree stays within the
         // traversal stacks' MAX_DEPTH whatever the scene.
-        let plane = if depth < SAH_DEPTH {
-            self.best_plane(spheres.boxes, &spheres.extent, bins)
+        let split = if depth < SAH_DEPTH {
+            self.best_split(spheres.boxes, spheres.bin_of, &spheres.extent, bins)
         } else {
             None
         };
-        let (mid, left, right) = match plane {
-            Some(Split { plane, left, right }) => {
-                let (boxes, indices) = (&mut *spheres.boxes, &mut *spheres.indices);
-                // A partition of its own for each axis, as for the binning.
-                let mid = match plane.binning.axis {
-                    0 => partition(boxes, indices, |b| plane.goes_left::<0>(b)),
-                    1 => partition(boxes, indices, |b| plane.goes_left::<1>(b)),
-                    _ => partition(boxes, indices, |b| plane.goes_left::<2>(b)),
-                };
+        let (mid, left, right) = match split {
+            Some(Split { bin, left, right }) => {
+                let mid = partition(spheres.boxes, spheres.indices, spheres.bin_of, bin as u8);
                 (mid, left, right)
             }
             None => {
@@ -546,19 +548,26 @@ impl Builder {
     }
 
     /// The bin boundary of least SAH cost along the axis on which the centres spread widest,
-    /// with the extents of its sides, or `None` when no axis can be binned. Ties go to
-    /// the lower bin. (Binning all three axes, as this builder once did, costs three times the
-    /// binning for trees that traced no faster on fields of 10^6 spheres; the widest axis is
-    /// Wald's 2007 choice.)
-    fn best_plane(&self, boxes: &[Box3], extent: &Extent, bins: &mut Box<Bins>) -> Option<Split> {
+    /// with the extents of its sides, or `None` when no axis can be binned; each sphere's bin
+    /// is noted in `bin_of`. Ties go to the lower bin. (Binning all three axes, as this
+    /// builder once did, costs three times the binning for trees that traced no faster on
+    /// fields of 10^6 spheres; the widest axis is Wald's 2007 choice.)
+    fn best_split(
+        &self,
+        boxes: &[Box3],
+        bin_of: &mut [u8],
+        extent: &Extent,
+        bins: &mut Box<Bins>,
+    ) -> Option<Split> {
         // A node of few spheres gets as many bins as spheres: more could only be empty.
         let used = self.bins.min(index(boxes.len()));
         let binning = Binning::new(&extent.centres, used)?;
         bins.clear(used as usize);
         pass(
             boxes,
+            bin_of,
             bins,
-            |bins, chunk| bins.add(chunk, &binning),
+            |bins, chunk, bin_of| bins.add(chunk, bin_of, &binning),
             || Bins::new(used),
             Bins::merge,
         );
@@ -592,17 +601,18 @@ impl Builder {
                 .fold(Extent::EMPTY, |e, bin| e.union(bin.extent))
         };
         Some(Split {
-            plane: Plane { binning, bin },
+            bin,
             left: extent(&bins[..bin]),
             right: extent(&bins[bin..]),
         })
     }
 }
 
-/// A node's best split plane, with the extents of the spheres on either side.
+/// A node's best split: the spheres of the bins below `bin` go left. With the extents of the
+/// spheres on either side.
 #[derive(Debug, Clone, Copy)]
 struct Split {
-    plane: Plane,
+    bin: usize,
     left: Extent,
     right: Extent,
 }
@@ -610,8 +620,9 @@ struct Split {
 /// The spheres [`partition`] scans at once at either end.
 const BLOCK: usize = 64;
 
-/// Moves the spheres for which `goes_left` holds to the front (boxes and indices together),
-/// returning how many there are.
+/// Moves the spheres whose bin (`bin_of`) is below `bin` to the front (boxes, indices and bins
+/// together), returning how many there are. (The bins the binning noted, not the boxes, tell
+/// where each sphere goes: one byte read a sphere, not a box and the arithmetic of its bin.)
 ///
 /// Block partitioning (Edelkamp and Weiss's BlockQuicksort): a block at each end is scanned
 /// without a branch on the outcome, which for a good split is a coin toss, noting the spheres
@@ -620,7 +631,7 @@ const BLOCK: usize = 64;
 /// load waits on the store before it (the swap-everything Lomuto loop this replaced chained
 /// every sphere through the store at its front boundary). What is left between the last blocks
 /// goes through [`partition_tail`].
-fn partition(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) -> bool) -> usize {
+fn partition(boxes: &mut [Box3], indices: &mut [u32], bin_of: &mut [u8], bin: u8) -> usize {
     // Invariant: every sphere before `low` goes left, every one from `high` on goes right.
     let (mut low, mut high) = (0, boxes.len());
     // Offsets (into the block at `low`, and back from `high`) of misplaced spheres not yet
@@ -630,16 +641,16 @@ fn partition(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) 
     while high - low > 2 * BLOCK {
         if done_low == found_low {
             (found_low, done_low) = (0, 0);
-            for (offset, sphere) in boxes[low..low + BLOCK].iter().enumerate() {
+            for (offset, &sphere_bin) in bin_of[low..low + BLOCK].iter().enumerate() {
                 wrong_low[found_low] = offset as u8;
-                found_low += usize::from(!goes_left(sphere));
+                found_low += usize::from(sphere_bin >= bin);
             }
         }
         if done_high == found_high {
             (found_high, done_high) = (0, 0);
-            for (offset, sphere) in boxes[high - BLOCK..high].iter().rev().enumerate() {
+            for (offset, &sphere_bin) in bin_of[high - BLOCK..high].iter().rev().enumerate() {
                 wrong_high[found_high] = offset as u8;
-                found_high += usize::from(goes_left(sphere));
+                found_high += usize::from(sphere_bin < bin);
             }
         }
         let pairs = (found_low - done_low).min(found_high - done_high);
@@ -648,6 +659,7 @@ fn partition(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) 
             let b = high - 1 - usize::from(wrong_high[done_high + k]);
             boxes.swap(a, b);
             indices.swap(a, b);
+            bin_of.swap(a, b);
         }
         done_low += pairs;
         done_high += pairs;
@@ -658,7 +670,13 @@ fn partition(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) 
             high -= BLOCK;
         }
     }
-    low + partition_tail(&mut boxes[low..high], &mut indices[low..high], goes_left)
+    let tail = low..high;
+    low + partition_tail(
+        &mut boxes[tail.clone()],
+        &mut indices[tail.clone()],
+        &bin_of[tail],
+        bin,
+    )
 }
 
 /// The partition of at most `2 * BLOCK` spheres (what [`partition`] leaves between its last
@@ -667,17 +685,13 @@ fn partition(boxes: &mut [Box3], indices: &mut [u32], goes_left: impl Fn(&Box3) 
 /// those past it that go left, pair by pair. (The branch-free Lomuto loop this replaced read
 /// back at its front boundary the box it had just stored there, a load the store could not be
 /// forwarded to, which stalled it on every sphere.)
-fn partition_tail(
-    boxes: &mut [Box3],
-    indices: &mut [u32],
-    goes_left: impl Fn(&Box3) -> bool,
-) -> usize {
+fn partition_tail(boxes: &mut [Box3], indices: &mut [u32], bin_of: &[u8], bin: u8) -> usize {
     const MOST: usize = 2 * BLOCK;
     debug_assert!(boxes.len() <= MOST);
     let mut left = [false; MOST];
     let mut count = 0;
-    for (left, sphere) in left.iter_mut().zip(boxes.iter()) {
-        *left = goes_left(sphere);
+    for (left, &sphere_bin) in left.iter_mut().zip(bin_of) {
+        *left = sphere_bin < bin;
         count += usize::from(*left);
     }
     // The misplaced on either side of `count`, as many on each.
@@ -730,31 +744,39 @@ mod tests {
     }
 
     /// Every size about the block partition's edges (empty, one block at each end, the tail),
-    /// with sides of every proportion: the front holds exactly the spheres that go left,
-    /// and each box still travels with its index.
+    /// with sides of every proportion: the front holds exactly the spheres whose bin is below
+    /// the split's, and each box still travels with its index. (Each box's y is its bin.)
     #[test]
     fn partition_puts_the_left_spheres_first_and_keeps_each_box_with_its_index() {
+        const SPLIT: u8 = 2;
         let mut random = SplitMix64::new(5);
         for len in (0..300).chain([511, 512, 513, 1000, 4097]) {
             for left_share in [0.0, 0.1, 0.5, 0.9, 1.0] {
-                let boxes: Vec<Box3> = (0..len)
-                    .map(|i| {
-                        let x = i as f32;
-                        let y = if random.next_f32() < left_share {
-                            -1.0
+                let mut bin_of: Vec<u8> = (0..len)
+                    .map(|_| {
+                        let side = if random.next_f32() < left_share {
+                            0
                         } else {
-                            1.0
+                            SPLIT
                         };
+                        side + (random.next_f32() < 0.5) as u8
+                    })
+                    .collect();
+                let boxes: Vec<Box3> = bin_of
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &bin)| {
+                        let corner = Vec3A::new(i as f32, f32::from(bin), 0.0);
                         Box3 {
-                            min: Vec3A::new(x, y, 0.0),
-                            max: Vec3A::new(x, y, 0.0),
+                            min: corner,
+                            max: corner,
                         }
                     })
                     .collect();
-                let goes_left = |b: &Box3| b.min.y < 0.0;
+                let goes_left = |b: &Box3| b.min.y < f32::from(SPLIT);
                 let expected = boxes.iter().filter(|b| goes_left(b)).count();
                 let (mut moved, mut indices) = (boxes.clone(), (0..len as u32).collect::<Vec<_>>());
-                let mid = partition(&mut moved, &mut indices, goes_left);
+                let mid = partition(&mut moved, &mut indices, &mut bin_of, SPLIT);
                 assert_eq!(mid, expected, "{len} spheres, {left_share} left");
                 assert!(moved[..mid].iter().all(goes_left));
                 assert!(!moved[mid..].iter().any(goes_left));
