@@ -274,13 +274,20 @@ fn mask(bits: u32) -> MaskN {
 }
 
 /// The trees every lane check runs through: the plain loop, and a BVH with leaves of one
-/// sphere, so that even a handful of spheres makes a tree of several levels. Each comes with the
-/// packet layout of its order, made once per scene: a layout is made on the thread pool, whose
-/// round trip costs more than the packets checked against it.
-fn trees(scene: &Scene) -> [(&'static str, Bvh, SpheresN); 2] {
+/// sphere, so that even a handful of spheres makes a tree of several levels, built directly and
+/// by the mini-tree build over clusters of up to three spheres. Each comes with the packet
+/// layout of its order, made once per scene: a layout is made on the thread pool, whose round
+/// trip costs more than the packets checked against it.
+fn trees(scene: &Scene) -> [(&'static str, Bvh, SpheresN); 3] {
     let options = BuildOptions {
         max_leaf: 1,
+        clusters_from: usize::MAX,
         ..BuildOptions::default()
+    };
+    let clustered = BuildOptions {
+        clusters_from: 0,
+        cluster_size: 3,
+        ..options
     };
     let laid_out = |name, bvh: Bvh| {
         let spheres = SpheresN::new(&scene.spheres, scene.camera.position, &bvh.order);
@@ -291,6 +298,10 @@ fn trees(scene: &Scene) -> [(&'static str, Bvh, SpheresN); 2] {
         laid_out(
             "BVH",
             Bvh::build(&scene.spheres, scene.camera.position, &options),
+        ),
+        laid_out(
+            "BVH over clusters",
+            Bvh::build(&scene.spheres, scene.camera.position, &clustered),
         ),
     ]
 }

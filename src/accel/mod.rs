@@ -2,8 +2,9 @@
 //!
 //! The tree is binary, of 32-byte [`Node`]s (two per cache line), with the spheres of each leaf
 //! contiguous in [`Bvh::order`]. [`Bvh::build`] is a binned SAH build, parallel over subtrees
-//! and deterministic; [`Bvh::refit`] keeps the topology and recomputes the boxes for moved
-//! spheres; [`Bvh::linear`] is the tree of the linear loop, one leaf holding every sphere.
+//! and deterministic, which in big scenes first groups the spheres into compact clusters;
+//! [`Bvh::refit`] keeps the topology and recomputes the boxes for moved spheres;
+//! [`Bvh::linear`] is the tree of the linear loop, one leaf holding every sphere.
 //!
 //! # Exactness: the padded sphere box
 //!
@@ -33,6 +34,7 @@
 //! (and that the unpadded box misses some of them).
 
 mod build;
+mod clusters;
 mod refit;
 
 pub use refit::Placement;
@@ -219,6 +221,13 @@ pub struct BuildOptions {
     pub max_leaf: u32,
     /// Bins for the SAH sweep (along one axis a node), `2..=`[`MAX_BINS`].
     pub bins: u32,
+    /// From this many spheres up, the build first groups the spheres into compact clusters of
+    /// at most `cluster_size`, then builds the tree over the clusters' boxes and each cluster's
+    /// own (the mini-tree build, see `src/accel/clusters.rs`): trees of the same SAH cost, in
+    /// 80-85% of the time at 10^6 spheres and more. `usize::MAX` never clusters.
+    pub clusters_from: usize,
+    /// The most spheres in a cluster of the mini-tree build (at least 1).
+    pub cluster_size: u32,
 }
 
 /// The SAH cost of visiting an interior node, relative to [`INTERSECTION_COST`]. A box test
@@ -233,11 +242,15 @@ pub const MAX_BINS: u32 = 64;
 impl Default for BuildOptions {
     /// Leaves of up to 8 spheres: on fields of 10^3 to 10^6 spheres the packet backend traced
     /// 6-9% faster than with leaves of 4 (an 8-lane packet tests a sphere about as fast
-    /// as it tests a box), and the tree is smaller.
+    /// as it tests a box), and the tree is smaller. Clusters from 2^16 spheres, of up to 512:
+    /// below 10^5 spheres the mini-tree build was no faster (10^4: slower), and clusters of
+    /// 256 to 2048 built 10^7 spheres about as fast (512 best at 10^6).
     fn default() -> Self {
         BuildOptions {
             max_leaf: 8,
             bins: 16,
+            clusters_from: 1 << 16,
+            cluster_size: 512,
         }
     }
 }

@@ -106,8 +106,19 @@ fn random_spheres(seed: u64, count: usize) -> (Vec<Sphere>, Vec3) {
 fn a_built_tree_keeps_every_promise() {
     for (seed, count) in [(1, 2), (2, 5), (3, 17), (4, 1000), (5, 20_000)] {
         let (spheres, camera) = random_spheres(seed, count);
-        for max_leaf in [1, 4, 8] {
-            let options = BuildOptions { max_leaf, bins: 16 };
+        // Built directly, and over clusters of every size about max_leaf.
+        let shapes = [1, 4, 8].into_iter().flat_map(|max_leaf| {
+            [(usize::MAX, 1), (0, 1), (0, 3), (0, 64)].map(move |(clusters_from, cluster_size)| {
+                BuildOptions {
+                    max_leaf,
+                    bins: 16,
+                    clusters_from,
+                    cluster_size,
+                }
+            })
+        });
+        for options in shapes {
+            let max_leaf = options.max_leaf;
             let bvh = Bvh::build(&spheres, camera, &options);
             let ranges = check_tree(&bvh, &spheres, camera, max_leaf);
             // Build boxes are tight: exactly the union of the padded sphere boxes.
@@ -126,21 +137,75 @@ fn a_built_tree_keeps_every_promise() {
 #[test]
 fn the_build_is_the_same_on_any_number_of_threads() {
     let (spheres, camera) = random_spheres(11, 100_000);
-    let options = BuildOptions::default();
-    let builds: Vec<Bvh> = [1, 2, 3]
-        .into_iter()
-        .map(|threads| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .expect("a thread pool");
-            pool.install(|| Bvh::build(&spheres, camera, &options))
-        })
-        .collect();
-    check_tree(&builds[0], &spheres, camera, options.max_leaf);
-    assert!(builds[0].nodes.len() > 1000);
-    assert_eq!(builds[0], builds[1]);
-    assert_eq!(builds[0], builds[2]);
+    let clustered = BuildOptions::default();
+    assert!(spheres.len() >= clustered.clusters_from);
+    let direct = BuildOptions {
+        clusters_from: usize::MAX,
+        ..clustered
+    };
+    for options in [clustered, direct] {
+        let builds: Vec<Bvh> = [1, 2, 3]
+            .into_iter()
+            .map(|threads| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .expect("a thread pool");
+                pool.install(|| Bvh::build(&spheres, camera, &options))
+            })
+            .collect();
+        check_tree(&builds[0], &spheres, camera, options.max_leaf);
+        assert!(builds[0].nodes.len() > 1000);
+        assert_eq!(builds[0], builds[1]);
+        assert_eq!(builds[0], builds[2]);
+    }
+}
+
+/// The clusters are cells of a grid over the centres' range; one sphere far out stretches that
+/// grid until the whole field is one cell, which is then coded afresh over its own range (not
+/// cut into runs of the scene's order, here a random one). The leaves over such clusters are as
+/// small as a direct build's: the median leaf box (the root's area, which the SAH cost is
+/// relative to, is the outlier's).
+#[test]
+fn clusters_stay_compact_beside_a_far_outlier() {
+    let (mut spheres, camera) = random_spheres(41, 20_000);
+    spheres.remove(0);
+    // In no spatial order, as a simulation's output may be.
+    let mut rng = SplitMix64::new(42);
+    for i in (1..spheres.len()).rev() {
+        spheres.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);
+    }
+    let outlier = Sphere {
+        center: Vec3::splat(1.0e4),
+        ..spheres[0]
+    };
+    spheres.push(outlier);
+    let direct = BuildOptions {
+        clusters_from: usize::MAX,
+        ..BuildOptions::default()
+    };
+    let clustered = BuildOptions {
+        clusters_from: 0,
+        cluster_size: 64,
+        ..direct
+    };
+    let median_leaf_area = |options| {
+        let bvh = Bvh::build(&spheres, camera, &options);
+        check_tree(&bvh, &spheres, camera, options.max_leaf);
+        let mut areas: Vec<f32> = bvh
+            .nodes
+            .iter()
+            .filter(|node| node.is_leaf())
+            .map(|node| node.bounds().surface_area())
+            .collect();
+        areas.sort_by(f32::total_cmp);
+        areas[areas.len() / 2]
+    };
+    let (direct, clustered) = (median_leaf_area(direct), median_leaf_area(clustered));
+    assert!(
+        clustered < 1.2 * direct,
+        "median leaf area {clustered} over clusters, {direct} direct"
+    );
 }
 
 #[test]
@@ -263,8 +328,16 @@ fn spheres_sharing_a_centre_still_make_small_leaves() {
         ..first
     }));
     for max_leaf in [1, 4] {
-        let bvh = Bvh::build(&spheres, Vec3::ZERO, &BuildOptions { max_leaf, bins: 16 });
-        check_tree(&bvh, &spheres, Vec3::ZERO, max_leaf);
+        for clusters_from in [usize::MAX, 0] {
+            let options = BuildOptions {
+                max_leaf,
+                clusters_from,
+                cluster_size: 8,
+                ..BuildOptions::default()
+            };
+            let bvh = Bvh::build(&spheres, Vec3::ZERO, &options);
+            check_tree(&bvh, &spheres, Vec3::ZERO, max_leaf);
+        }
     }
 }
 
@@ -297,21 +370,24 @@ fn sizes_growing_geometrically_stay_within_the_traversal_depth() {
             reflective: 0.0,
         })
         .collect();
-    let bvh = Bvh::build(
-        &spheres,
-        Vec3::ZERO,
-        &BuildOptions {
+    // Directly, and over clusters: the centres cannot be told apart by a grid over their
+    // range, so each cluster is coded afresh over its own, again and again.
+    for (clusters_from, cluster_size) in [(usize::MAX, 1), (0, 1), (0, 16)] {
+        let options = BuildOptions {
             max_leaf: 1,
             bins: 16,
-        },
-    );
-    check_tree(&bvh, &spheres, Vec3::ZERO, 1);
-    let depth = depth(&bvh);
-    assert!(
-        depth > 20,
-        "the layout is not deep enough to be a test: {depth}"
-    );
-    assert!(depth < MAX_DEPTH, "depth {depth}");
+            clusters_from,
+            cluster_size,
+        };
+        let bvh = Bvh::build(&spheres, Vec3::ZERO, &options);
+        check_tree(&bvh, &spheres, Vec3::ZERO, 1);
+        let depth = depth(&bvh);
+        assert!(
+            depth > 20,
+            "the layout is not deep enough to be a test: {depth}"
+        );
+        assert!(depth < MAX_DEPTH, "depth {depth}, {options:?}");
+    }
 }
 
 #[test]

@@ -439,7 +439,7 @@ mod tests {
         let linear = Bvh::linear(&scene.spheres);
         let options = BuildOptions {
             max_leaf: 1,
-            bins: 16,
+            ..BuildOptions::default()
         };
         let split = Bvh::build(&scene.spheres, Vec3::ZERO, &options);
         assert_eq!(split.nodes.len(), 3, "a root and a leaf for each sphere");
