@@ -224,7 +224,7 @@ pub struct BuildOptions {
     /// From this many spheres up, the build first groups the spheres into compact clusters of
     /// at most `cluster_size`, then builds the tree over the clusters' boxes and each cluster's
     /// own (the mini-tree build, see `src/accel/clusters.rs`): trees of the same SAH cost, in
-    /// 80-85% of the time at 10^6 spheres and more. `usize::MAX` never clusters.
+    /// 80-85% of the time at 10^5 spheres and more. `usize::MAX` never clusters.
     pub clusters_from: usize,
     /// The most spheres in a cluster of the mini-tree build (at least 1).
     pub cluster_size: u32,
@@ -242,14 +242,16 @@ pub const MAX_BINS: u32 = 64;
 impl Default for BuildOptions {
     /// Leaves of up to 8 spheres: on fields of 10^3 to 10^6 spheres the packet backend traced
     /// 6-9% faster than with leaves of 4 (an 8-lane packet tests a sphere about as fast
-    /// as it tests a box), and the tree is smaller. Clusters from 2^16 spheres, of up to 512:
-    /// below 10^5 spheres the mini-tree build was no faster (10^4: slower), and clusters of
-    /// 256 to 2048 built 10^7 spheres about as fast (512 best at 10^6).
+    /// as it tests a box), and the tree is smaller. Clusters from 2^15 spheres, of up to 512: on
+    /// fields of 3 x 10^4 and 10^5 spheres the mini-tree build took 10% and 17% less time, at
+    /// 10^4 about the same (and a few clusters of 10^3 spheres would not part the floor sphere
+    /// from the rest), and clusters of 256 to 2048 built 10^7 spheres about as fast (512 best
+    /// at 10^6).
     fn default() -> Self {
         BuildOptions {
             max_leaf: 8,
             bins: 16,
-            clusters_from: 1 << 16,
+            clusters_from: 1 << 15,
             cluster_size: 512,
         }
     }
