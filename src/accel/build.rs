@@ -207,9 +207,7 @@ fn build_clustered(
                 if spheres.len() >= PARALLEL_SUBTREE {
                     builder.build_part(depth, spheres)
                 } else {
-                    let mut nodes = vec![UNFILLED];
-                    builder.build_subtree(depth, spheres, bins, &mut nodes, 0);
-                    Part::Subtree(nodes)
+                    builder.subtree(depth, spheres, bins)
                 }
             },
         )
@@ -652,9 +650,7 @@ impl Builder {
     /// The subtree over `spheres`, forking while it is large.
     fn build_part(&self, depth: usize, spheres: NodeSpheres<'_>) -> Part {
         if spheres.len() < PARALLEL_SUBTREE {
-            let mut nodes = vec![UNFILLED];
-            self.build_subtree(depth, spheres, &mut Bins::new(self.bins), &mut nodes, 0);
-            return Part::Subtree(nodes);
+            return self.subtree(depth, spheres, &mut Bins::new(self.bins));
         }
         let bounds = spheres.bounds();
         match self.split(depth, spheres, &mut Bins::new(self.bins)) {
@@ -667,6 +663,16 @@ impl Builder {
                 )),
             },
         }
+    }
+
+    /// The subtree over `spheres`, built on this thread.
+    fn subtree(&self, depth: usize, spheres: NodeSpheres<'_>, bins: &mut Box<Bins>) -> Part {
+        // Room for the nodes of most trees at once (about 0.35 a sphere with leaves of up to
+        // 8), rather than the doublings of a vector grown node by node.
+        let mut nodes = Vec::with_capacity(spheres.len() / 2 + 1);
+        nodes.push(UNFILLED);
+        self.build_subtree(depth, spheres, bins, &mut nodes, 0);
+        Part::Subtree(nodes)
     }
 
     /// Builds the subtree over `spheres` into `nodes`, its root at `slot`, children as appended
