@@ -12,10 +12,6 @@ macro_rules! stderr_line {
 
 mod cli;
 
-#[cfg(target_os = "linux")]
-#[global_allocator]
-static ALLOCATOR: cli::alloc::HugePages = cli::alloc::HugePages;
-
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};

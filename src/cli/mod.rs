@@ -1,8 +1,6 @@
 //! The subcommands, each with its clap arguments, and what render and bench share: the scene
 //! source, the size and depth overrides, output folder checks and signal handling.
 
-#[cfg(target_os = "linux")]
-pub mod alloc;
 pub mod bench;
 pub mod check;
 pub mod cpu;
