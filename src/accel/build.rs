@@ -25,7 +25,10 @@ use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 
 use super::clusters;
-use super::{origin_reach, sphere_bounds, Aabb, BuildOptions, Bvh, Node, MAX_BINS, MAX_DEPTH};
+use super::{
+    origin_reach, sphere_bounds, spheres_in_order, Aabb, BuildOptions, Bvh, Node, MAX_BINS,
+    MAX_DEPTH,
+};
 use crate::scene::Sphere;
 
 /// Below this many spheres a subtree is built on the current thread: a fork costs more than it
@@ -126,17 +129,9 @@ fn build_clustered(
 ) -> Part {
     let (in_clusters, ends) = clusters::clusters(spheres, most);
     // The padded boxes in cluster order, read from the spheres in that order (a random walk
-    // through them: the prefetch keeps a dozen or so in flight).
-    let mut boxes: Vec<Box3> = in_clusters
-        .par_iter()
-        .enumerate()
-        .map(|(at, &i)| {
-            if let Some(&ahead) = in_clusters.get(at + 16) {
-                crate::packet::lanes::prefetch(&spheres[ahead as usize]);
-            }
-            let sphere = &spheres[i as usize];
-            Box3::from(sphere_bounds(sphere, origin_reach(origins, sphere.center)))
-        })
+    // through them, which the prefetch of `spheres_in_order` takes 0.3 s off at 10^7).
+    let mut boxes: Vec<Box3> = spheres_in_order(spheres, &in_clusters)
+        .map(|(_, sphere)| Box3::from(sphere_bounds(sphere, origin_reach(origins, sphere.center))))
         .collect();
     let mut bin_of = vec![0u8; boxes.len()];
     let starts: Vec<usize> = std::iter::once(0).chain(ends.iter().copied()).collect();

@@ -94,10 +94,7 @@ impl Cutter<'_> {
         ends: &mut Vec<usize>,
     ) {
         if cell.len() <= self.most {
-            if !in_cell {
-                spare.copy_from_slice(cell);
-            }
-            ends.push(at + cell.len());
+            self.runs(cell, spare, in_cell, at, ends);
             return;
         }
         if bits == 0 {
@@ -177,11 +174,7 @@ impl Cutter<'_> {
             bounds.union(Aabb::point(centre(key)))
         });
         if bounds.min == bounds.max || recodes == 0 {
-            if !in_cell {
-                spare.copy_from_slice(cell);
-            }
-            let (len, most) = (cell.len(), self.most);
-            ends.extend((1..=len.div_ceil(most)).map(|k| at + (k * most).min(len)));
+            self.runs(cell, spare, in_cell, at, ends);
             return;
         }
         // The lowest and the highest centre along an axis on which they differ land in the
@@ -192,6 +185,23 @@ impl Cutter<'_> {
         }
         // Sorted on no bits yet: cut as a whole cell.
         self.cut(cell, spare, CODE_BITS, recodes - 1, in_cell, at, ends);
+    }
+
+    /// The cell, put where [`Cutter::cut`] promises it, as clusters of `most` spheres in the
+    /// order it is in (one, if it holds no more).
+    fn runs(
+        &self,
+        cell: &[u64],
+        spare: &mut [u64],
+        in_cell: bool,
+        at: usize,
+        ends: &mut Vec<usize>,
+    ) {
+        if !in_cell {
+            spare.copy_from_slice(cell);
+        }
+        let (len, most) = (cell.len(), self.most);
+        ends.extend((1..=len.div_ceil(most)).map(|k| at + (k * most).min(len)));
     }
 }
 

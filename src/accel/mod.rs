@@ -43,6 +43,7 @@ pub use refit::Placement;
 mod tests;
 
 use glam::{DVec3, Vec3};
+use rayon::prelude::*;
 
 use crate::scene::Sphere;
 
@@ -358,6 +359,35 @@ pub fn ray_origin_bounds(spheres: &[Sphere], camera: Vec3) -> Aabb {
             max: sphere.center + sphere.radius,
         })
         .reduce(|| Aabb::point(camera), Aabb::union)
+}
+
+/// How far ahead in an order [`spheres_in_order`] asks for spheres: a tree's order is a random
+/// walk through the scene's, so nearly every sphere is a cache miss, and a dozen or so in flight
+/// at once hide most of their latency.
+const PREFETCH_AHEAD: usize = 16;
+
+/// The spheres `order` lists, each with its index, as a parallel iterator: the gather of the
+/// spheres into a tree's order (the builder's boxes in cluster order, the packet layout in leaf
+/// order), asking the cache for the sphere 16 places on at each step.
+pub fn spheres_in_order<'a>(
+    spheres: &'a [Sphere],
+    order: &'a [u32],
+) -> impl IndexedParallelIterator<Item = (u32, &'a Sphere)> + 'a {
+    order.par_iter().enumerate().map(move |(slot, &id)| {
+        if let Some(&ahead) = order.get(slot + PREFETCH_AHEAD) {
+            prefetch(&spheres[ahead as usize]);
+        }
+        (id, &spheres[id as usize])
+    })
+}
+
+/// Asks the cache for `value` without waiting for it.
+#[inline(always)]
+fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    safe_arch::prefetch_t0(value);
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
 }
 
 /// An upper bound on `|O - centre|` for every ray origin `O` in `origins`: the distance to the

@@ -1,5 +1,5 @@
-//! SIMD lanes: the only file that imports `wide` (and `safe_arch`, for AVX-512's mask registers
-//! and the prefetch).
+//! SIMD lanes: the only file that imports `wide` (and, with `accel`'s prefetch, `safe_arch`,
+//! for AVX-512's mask registers).
 //!
 //! The packet width follows the build's target. A build with AVX-512 (`-C
 //! target-cpu=x86-64-v4`, or `native` on an AVX-512 CPU) has 16 lanes, one 512-bit register
@@ -238,15 +238,6 @@ pub fn instruction_set() -> &'static str {
 /// Whether `F32xN` is one native register in this build (false: two halves or emulated).
 pub fn native_width() -> bool {
     cfg!(target_feature = "avx")
-}
-
-/// Asks the cache for `value` without waiting for it.
-#[inline(always)]
-pub fn prefetch<T>(value: &T) {
-    #[cfg(target_arch = "x86_64")]
-    safe_arch::prefetch_t0(value);
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = value;
 }
 
 /// `magnitude` with the sign of `sign`, lane by lane (`f32::copysign`).

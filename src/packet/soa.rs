@@ -11,7 +11,8 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::lanes::{self, gather_records, F32xN, F64x8, Vec3xN, F64_PARTS, LANES};
+use super::lanes::{gather_records, F32xN, F64x8, Vec3xN, F64_PARTS, LANES};
+use crate::accel::spheres_in_order;
 use crate::scalar::intersect::offset_c_of;
 use crate::scene::Sphere;
 
@@ -91,11 +92,6 @@ impl SphereConstants {
     }
 }
 
-/// How far ahead in the tree's order [`SpheresN::lay_out`] asks for spheres: the order is a
-/// random walk through the scene's, so nearly every sphere is a cache miss, and a dozen or so in
-/// flight at once hide most of their latency.
-const PREFETCH_AHEAD: usize = 16;
-
 impl SpheresN {
     /// A scene's `spheres` seen from a camera at `camera`, their intersection constants in
     /// the order `order` lists them (a tree's leaf order, `Bvh::order`).
@@ -111,15 +107,8 @@ impl SpheresN {
     /// Lays out `spheres` in `order` again, in place: what [`SpheresN::new`] gives, in the
     /// memory this layout already has (in parallel on the current rayon pool).
     pub fn lay_out(&mut self, spheres: &[Sphere], camera: Vec3, order: &[u32]) {
-        order
-            .par_iter()
-            .enumerate()
-            .map(|(slot, &id)| {
-                if let Some(&ahead) = order.get(slot + PREFETCH_AHEAD) {
-                    lanes::prefetch(&spheres[ahead as usize]);
-                }
-                SphereConstants::of(&spheres[id as usize], id, camera)
-            })
+        spheres_in_order(spheres, order)
+            .map(|(id, sphere)| SphereConstants::of(sphere, id, camera))
             .collect_into_vec(&mut self.constants);
         spheres
             .par_iter()
