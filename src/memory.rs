@@ -1,13 +1,23 @@
-//! How much memory the process may still take, so that a render too large for the machine is
-//! refused before it is traced rather than killed by the allocator or the OOM killer.
+//! Memory: how much the process may still take, and the mapping of large blocks ahead of the
+//! loops that fill them.
 //!
-//! Three limits apply on Linux, and the smallest is what is available: the memory the kernel
+//! How much the process may still take, so that a render too large for the machine is refused
+//! before it is traced rather than killed by the allocator or the OOM killer ([`available`]):
+//! three limits apply on Linux, and the smallest is what is available: the memory the kernel
 //! could give without swapping (`MemAvailable`), what the process's cgroup leaves (its limit
 //! less its working set, as the kubelet counts it), and what the address-space limit
 //! (`ulimit -v`) leaves of the process's own address space. Each is read from /proc and /sys;
 //! where none can be read (another system), nothing is known and nothing is refused.
+//!
+//! A big scene's spheres, the builder's boxes and the packet layout are blocks of hundreds of MB
+//! that the allocator takes fresh from the kernel, so their first writes fault their pages in
+//! one at a time: at 10^7 spheres some 1.8 GB, 460,000 faults, a third of the CPU time of
+//! loading and building the scene. [`map_spare_capacity`] maps such a block's pages in
+//! parallel before the loop that fills it, at about two thirds of the kernel's time a page.
 
 use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
 
 /// Memory the process may still take, and which limit says so.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -177,9 +187,128 @@ pub fn bytes(bytes: u64) -> String {
     }
 }
 
+/// Blocks smaller than this are left to fault in as they are written: mapping them would save
+/// less than its calls cost.
+const MAP_FROM_BYTES: usize = 1 << 20;
+/// The span of one mapping call, a task of the parallel loop.
+const MAP_CHUNK_BYTES: usize = 4 << 20;
+const PAGE_BYTES: usize = 4096;
+
+/// An empty vector with room for `len` elements, its pages mapped ([`map_spare_capacity`]): for a
+/// large block that a parallel loop then fills.
+pub fn with_mapped_capacity<T>(len: usize) -> Vec<T> {
+    let mut vec = Vec::with_capacity(len);
+    map_spare_capacity(&mut vec);
+    vec
+}
+
+/// Maps the pages of `vec`'s spare capacity (what it has reserved beyond its length), in
+/// parallel on the current rayon pool, so that the loop that then fills it does not fault them
+/// in one by one. Nothing is written: the memory reads as it did.
+///
+/// With `MADV_POPULATE_WRITE` (Linux 5.14 and later), the kernel faults a range's pages in
+/// without trapping on each of them: on this project's 2-vCPU test machine, 1 GB of fresh pages
+/// took 0.23 s on two threads this way against 0.35 s written page by page, and loading and
+/// building 10^7 spheres 0.27 s less. Elsewhere, or on an older kernel, this does nothing and
+/// the pages fault in as the vector is filled.
+pub fn map_spare_capacity<T>(vec: &mut Vec<T>) {
+    let spare = vec.spare_capacity_mut();
+    let start = spare.as_mut_ptr() as usize;
+    let end = start + std::mem::size_of_val(spare);
+    // Whole pages only: a partial one at either end may be shared with another block, and is
+    // faulted in by the first write anyway.
+    let (first, last) = (
+        start.next_multiple_of(PAGE_BYTES),
+        end / PAGE_BYTES * PAGE_BYTES,
+    );
+    if last < first + MAP_FROM_BYTES {
+        return;
+    }
+    (first..last)
+        .into_par_iter()
+        .step_by(MAP_CHUNK_BYTES)
+        .for_each(|at| populate_write(at, (at + MAP_CHUNK_BYTES).min(last)));
+}
+
+/// `madvise(MADV_POPULATE_WRITE)` over the pages from address `begin` to `end`, both page
+/// aligned, of one block a vector owns.
+#[cfg(target_os = "linux")]
+#[allow(unsafe_code)]
+fn populate_write(begin: usize, end: usize) {
+    // SAFETY: the range lies in the spare capacity of a vector the caller borrows mutably, so
+    // it is mapped memory of this process that nothing else reads or writes while this runs;
+    // MADV_POPULATE_WRITE only maps its pages (as a write would, without writing), so the
+    // contents do not change. A kernel without it answers EINVAL, and nothing has happened.
+    unsafe {
+        libc::madvise(
+            begin as *mut libc::c_void,
+            end - begin,
+            libc::MADV_POPULATE_WRITE,
+        );
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn populate_write(_begin: usize, _end: usize) {}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The resident bytes of the mapping that holds `address`, from /proc/self/smaps.
+    #[cfg(target_os = "linux")]
+    fn resident_bytes_around(address: usize) -> u64 {
+        let smaps = std::fs::read_to_string("/proc/self/smaps").expect("smaps");
+        let mut inside = false;
+        for line in smaps.lines() {
+            if let Some((range, _)) = line.split_once(' ') {
+                if let Some((start, end)) = range.split_once('-') {
+                    if let (Ok(start), Ok(end)) = (
+                        usize::from_str_radix(start, 16),
+                        usize::from_str_radix(end, 16),
+                    ) {
+                        inside = (start..end).contains(&address);
+                        continue;
+                    }
+                }
+            }
+            if inside {
+                if let Some(rss) = kib_field(line, "Rss") {
+                    return rss;
+                }
+            }
+        }
+        panic!("no mapping holds {address:#x}")
+    }
+
+    #[test]
+    #[cfg(target_os = "linux")]
+    fn spare_capacity_is_mapped_and_what_the_vector_holds_is_kept() {
+        let release = std::fs::read_to_string("/proc/sys/kernel/osrelease").expect("osrelease");
+        let mut version = release
+            .split(['.', '-'])
+            .map(|n| n.parse::<u32>().unwrap_or(0));
+        let (major, minor) = (version.next().unwrap_or(0), version.next().unwrap_or(0));
+        if (major, minor) < (5, 14) {
+            eprintln!("Linux {release} has no MADV_POPULATE_WRITE: nothing to check");
+            return;
+        }
+        const MB: usize = 1 << 20;
+        let mut vec: Vec<u64> = (0..1000).collect();
+        vec.reserve_exact(64 * MB / 8);
+        let middle = vec.as_ptr() as usize + 32 * MB;
+        let before = resident_bytes_around(middle);
+        map_spare_capacity(&mut vec);
+        let after = resident_bytes_around(middle);
+        // Other tests' threads may map and unmap beside it, hence the margin.
+        assert!(
+            after >= before + 48 * MB as u64,
+            "{before} -> {after} resident bytes"
+        );
+        assert!(vec.iter().copied().eq(0..1000), "the elements are kept");
+        vec.resize(64 * MB / 8, 7);
+        assert_eq!(vec[1000..].iter().filter(|&&x| x != 7).count(), 0);
+    }
 
     #[test]
     fn proc_files_are_read_in_bytes() {

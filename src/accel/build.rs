@@ -29,6 +29,7 @@ use super::{
     origin_reach, sphere_bounds, spheres_in_order, Aabb, BuildOptions, Bvh, Node, MAX_BINS,
     MAX_DEPTH,
 };
+use crate::memory::with_mapped_capacity;
 use crate::scene::Sphere;
 
 /// Below this many spheres a subtree is built on the current thread: a fork costs more than it
@@ -89,10 +90,11 @@ pub(super) fn build(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) 
         )
     } else {
         order = (0..count).into_par_iter().collect();
-        let mut boxes: Vec<Box3> = spheres
+        let mut boxes = with_mapped_capacity(spheres.len());
+        spheres
             .par_iter()
             .map(|sphere| Box3::from(sphere_bounds(sphere, origin_reach(origins, sphere.center))))
-            .collect();
+            .collect_into_vec(&mut boxes);
         let mut bin_of = vec![0; boxes.len()];
         let extent = Extent::of(&boxes);
         builder.build_part(
@@ -106,8 +108,9 @@ pub(super) fn build(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) 
             },
         )
     };
-    // The tree's memory is first touched in parallel, as its nodes are then written.
-    let mut nodes = Vec::new();
+    // The tree's memory, mapped and filled with stand-ins in parallel, as its nodes are then
+    // written.
+    let mut nodes = with_mapped_capacity(part.node_count());
     (0..part.node_count())
         .into_par_iter()
         .map(|_| UNFILLED)
@@ -130,9 +133,10 @@ fn build_clustered(
     let (in_clusters, ends) = clusters::clusters(spheres, most);
     // The padded boxes in cluster order, read from the spheres in that order (a random walk
     // through them, which the prefetch of `spheres_in_order` takes 0.3 s off at 10^7).
-    let mut boxes: Vec<Box3> = spheres_in_order(spheres, &in_clusters)
+    let mut boxes = with_mapped_capacity(spheres.len());
+    spheres_in_order(spheres, &in_clusters)
         .map(|(_, sphere)| Box3::from(sphere_bounds(sphere, origin_reach(origins, sphere.center))))
-        .collect();
+        .collect_into_vec(&mut boxes);
     let mut bin_of = vec![0u8; boxes.len()];
     let starts: Vec<usize> = std::iter::once(0).chain(ends.iter().copied()).collect();
     let extents: Vec<Extent> = starts

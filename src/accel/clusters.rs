@@ -23,6 +23,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::Aabb;
+use crate::memory::with_mapped_capacity;
 use crate::scene::Sphere;
 
 /// Bits of each axis's coordinate in a Morton code (30 bits in all, above the sphere's index
@@ -50,12 +51,14 @@ pub(super) fn clusters(spheres: &[Sphere], most: usize) -> (Vec<u32>, Vec<usize>
     let quantize = Quantize::new(&centres);
     // A key is a sphere's code above its index: sorting keys sorts by code, and the scene's
     // order settles ties.
-    let mut keys: Vec<u64> = spheres
+    let mut keys = with_mapped_capacity(spheres.len());
+    spheres
         .par_iter()
         .enumerate()
         .map(|(i, sphere)| key(quantize.code(sphere.center), i as u32))
-        .collect();
-    let mut spare = vec![0u64; keys.len()];
+        .collect_into_vec(&mut keys);
+    let mut spare = with_mapped_capacity(keys.len());
+    spare.resize(keys.len(), 0);
     let mut ends = Vec::new();
     let cutter = Cutter { spheres, most };
     cutter.cut(

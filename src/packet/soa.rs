@@ -13,6 +13,7 @@ use rayon::prelude::*;
 
 use super::lanes::{gather_records, F32xN, F64x8, Vec3xN, F64_PARTS, LANES};
 use crate::accel::spheres_in_order;
+use crate::memory::with_mapped_capacity;
 use crate::scalar::intersect::offset_c_of;
 use crate::scene::Sphere;
 
@@ -107,6 +108,12 @@ impl SpheresN {
     /// Lays out `spheres` in `order` again, in place: what [`SpheresN::new`] gives, in the
     /// memory this layout already has (in parallel on the current rayon pool).
     pub fn lay_out(&mut self, spheres: &[Sphere], camera: Vec3, order: &[u32]) {
+        if self.constants.capacity() < order.len() {
+            self.constants = with_mapped_capacity(order.len());
+        }
+        if self.materials.capacity() < spheres.len() {
+            self.materials = with_mapped_capacity(spheres.len());
+        }
         spheres_in_order(spheres, order)
             .map(|(id, sphere)| SphereConstants::of(sphere, id, camera))
             .collect_into_vec(&mut self.constants);

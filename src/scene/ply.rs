@@ -294,6 +294,7 @@ pub fn read_spheres(
             format!("cannot allocate memory for {count} more spheres"),
         )
     })?;
+    crate::memory::map_spare_capacity(spheres);
     match format {
         Format::Ascii => data(
             &mut Ascii::new(input),
