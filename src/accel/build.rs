@@ -25,10 +25,7 @@ use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 
 use super::clusters;
-use super::{
-    origin_reach, sphere_bounds, spheres_in_order, Aabb, BuildOptions, Bvh, Node, MAX_BINS,
-    MAX_DEPTH,
-};
+use super::{padded_boxes, Aabb, BuildOptions, Bvh, Node, MAX_BINS, MAX_DEPTH};
 use crate::memory::with_mapped_capacity;
 use crate::scene::Sphere;
 
@@ -90,11 +87,7 @@ pub(super) fn build(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) 
         )
     } else {
         order = (0..count).into_par_iter().collect();
-        let mut boxes = with_mapped_capacity(spheres.len());
-        spheres
-            .par_iter()
-            .map(|sphere| Box3::from(sphere_bounds(sphere, origin_reach(origins, sphere.center))))
-            .collect_into_vec(&mut boxes);
+        let mut boxes: Vec<Box3> = padded_boxes(spheres, None, origins);
         let mut bin_of = vec![0; boxes.len()];
         let extent = Extent::of(&boxes);
         builder.build_part(
@@ -132,11 +125,8 @@ fn build_clustered(
 ) -> Part {
     let (in_clusters, ends) = clusters::clusters(spheres, most);
     // The padded boxes in cluster order, read from the spheres in that order (a random walk
-    // through them, which the prefetch of `spheres_in_order` takes 0.3 s off at 10^7).
-    let mut boxes = with_mapped_capacity(spheres.len());
-    spheres_in_order(spheres, &in_clusters)
-        .map(|(_, sphere)| Box3::from(sphere_bounds(sphere, origin_reach(origins, sphere.center))))
-        .collect_into_vec(&mut boxes);
+    // through them, which the prefetch of `padded_boxes` takes 0.3 s off at 10^7).
+    let mut boxes: Vec<Box3> = padded_boxes(spheres, Some(&in_clusters), origins);
     let mut bin_of = vec![0u8; boxes.len()];
     let starts: Vec<usize> = std::iter::once(0).chain(ends.iter().copied()).collect();
     let extents: Vec<Extent> = starts

@@ -42,6 +42,7 @@ pub use refit::Placement;
 #[cfg(test)]
 mod tests;
 
+use arrayvec::ArrayVec;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
@@ -367,8 +368,8 @@ pub fn ray_origin_bounds(spheres: &[Sphere], camera: Vec3) -> Aabb {
 const PREFETCH_AHEAD: usize = 16;
 
 /// The spheres `order` lists, each with its index, as a parallel iterator: the gather of the
-/// spheres into a tree's order (the builder's boxes in cluster order, the packet layout in leaf
-/// order), asking the cache for the sphere 16 places on at each step.
+/// spheres into a tree's order (the packet layout in leaf order), asking the cache for the
+/// sphere 16 places on at each step.
 pub fn spheres_in_order<'a>(
     spheres: &'a [Sphere],
     order: &'a [u32],
@@ -379,6 +380,58 @@ pub fn spheres_in_order<'a>(
         }
         (id, &spheres[id as usize])
     })
+}
+
+/// How many spheres [`padded_boxes`] bounds at a time.
+const BOX_CHUNK: usize = 16;
+
+/// The padded boxes ([`sphere_bounds`]) of the spheres `order` lists, in that order (of every
+/// sphere, in scene order, for `None`), for rays from anywhere in `origins`, as `B`s.
+///
+/// Sixteen at a time, copied from the scene first (asking the cache for the next sixteen of
+/// `order`, a random walk through the spheres, as [`spheres_in_order`] does): the loop of
+/// `sphere_bounds` over consecutive spheres into `Aabb`s is one the compiler vectorizes, where
+/// one that makes each box in the builder's SIMD layout, or hands rayon's `collect` a box at a
+/// time, is not. Trees of 10^4 to 10^5 spheres build 10-15% faster so; from 10^6 up the walk
+/// through the spheres takes the time either way.
+pub fn padded_boxes<B: From<Aabb> + Copy + Send>(
+    spheres: &[Sphere],
+    order: Option<&[u32]>,
+    origins: &Aabb,
+) -> Vec<B> {
+    let len = order.map_or(spheres.len(), <[u32]>::len);
+    let chunk_boxes = |chunk: usize| {
+        let range = chunk * BOX_CHUNK..len.min((chunk + 1) * BOX_CHUNK);
+        let local: ArrayVec<Sphere, BOX_CHUNK> = match order {
+            Some(order) => {
+                for &ahead in &order[range.end..len.min(range.end + BOX_CHUNK)] {
+                    prefetch(&spheres[ahead as usize]);
+                }
+                order[range]
+                    .iter()
+                    .map(|&id| spheres[id as usize])
+                    .collect()
+            }
+            None => spheres[range].iter().copied().collect(),
+        };
+        let mut bounds = [Aabb::EMPTY; BOX_CHUNK];
+        for (bounds, sphere) in bounds.iter_mut().zip(&local) {
+            *bounds = sphere_bounds(sphere, origin_reach(origins, sphere.center));
+        }
+        let mut boxes = [B::from(Aabb::EMPTY); BOX_CHUNK];
+        for (b, &bounds) in boxes.iter_mut().zip(&bounds) {
+            *b = B::from(bounds);
+        }
+        boxes
+    };
+    let mut chunks = crate::memory::with_mapped_capacity(len.div_ceil(BOX_CHUNK));
+    (0..len.div_ceil(BOX_CHUNK))
+        .into_par_iter()
+        .map(chunk_boxes)
+        .collect_into_vec(&mut chunks);
+    let mut boxes = chunks.into_flattened();
+    boxes.truncate(len);
+    boxes
 }
 
 /// Asks the cache for `value` without waiting for it.

@@ -2,7 +2,9 @@
 
 use rayon::prelude::*;
 
-use super::{origin_reach, sphere_bounds, Aabb, Bvh, INTERSECTION_COST, TRAVERSAL_COST};
+use super::{
+    origin_reach, padded_boxes, sphere_bounds, Aabb, Bvh, INTERSECTION_COST, TRAVERSAL_COST,
+};
 use crate::scene::Sphere;
 
 pub(super) fn refit(bvh: &mut Bvh, spheres: &[Sphere], origins: &Aabb) {
@@ -15,10 +17,7 @@ pub(super) fn refit(bvh: &mut Bvh, spheres: &[Sphere], origins: &Aabb) {
     // gather that only loads a box keeps many cache misses in flight where one that also
     // computes the padding (f64, a square root) stalls on each (about 4x slower for 10^6
     // spheres here).
-    let boxes: Vec<Aabb> = spheres
-        .par_iter()
-        .map(|sphere| sphere_bounds(sphere, origin_reach(origins, sphere.center)))
-        .collect();
+    let boxes: Vec<Aabb> = padded_boxes(spheres, None, origins);
     let order = &bvh.order;
     // Leaves next, in parallel: each is the union of its spheres' boxes.
     bvh.nodes

@@ -280,6 +280,28 @@ fn refits_make_the_tree_costlier_and_a_rebuild_restores_it() {
     assert!((rebuilt.sah_cost() / built_cost - 1.0).abs() < 0.5);
 }
 
+/// The boxes made sixteen at a time are each sphere's own, in the order asked for, at lengths
+/// on either side of a chunk's.
+#[test]
+fn padded_boxes_are_each_spheres_box_in_order() {
+    let (spheres, camera) = random_spheres(11, 100);
+    let origins = ray_origin_bounds(&spheres, camera);
+    let own = |sphere: &Sphere| sphere_bounds(sphere, origin_reach(&origins, sphere.center));
+    for len in [0, 1, 15, 16, 17, 33, 100] {
+        let in_scene_order: Vec<Aabb> = padded_boxes(&spheres[..len], None, &origins);
+        let expected: Vec<Aabb> = spheres[..len].iter().map(own).collect();
+        assert_eq!(in_scene_order, expected, "{len} spheres in scene order");
+        // Every third sphere, backwards and around: an order that is neither the scene's nor
+        // a slice of it.
+        let order: Vec<u32> = (0..len as u32)
+            .map(|i| (len as u32 - 1 - i) * 3 % 100)
+            .collect();
+        let in_order: Vec<Aabb> = padded_boxes(&spheres, Some(&order), &origins);
+        let expected: Vec<Aabb> = order.iter().map(|&i| own(&spheres[i as usize])).collect();
+        assert_eq!(in_order, expected, "{len} spheres in an order");
+    }
+}
+
 #[test]
 fn a_tree_of_one_leaf_keeps_the_scene_order() {
     // The packet closest hit relies on it to skip the tie compare of the order rule.
