@@ -76,7 +76,8 @@
 //! identical to the scalar one, byte for byte. The book computes in f64; to match its renders in
 //! f32 the sphere intersection is the numerically stable one.
 
-// One system call, in `memory::map_spare_capacity`, is unsafe Rust: it is allowed there alone.
+// One system call, the `madvise` of `memory::map_spare_capacity`, is unsafe Rust: it is allowed
+// there alone (a test checks that no other code allows it).
 #![deny(unsafe_code)]
 
 pub mod error;

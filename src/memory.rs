@@ -192,27 +192,51 @@ pub fn bytes(bytes: u64) -> String {
 const MAP_FROM_BYTES: usize = 1 << 20;
 /// The span of one mapping call, a task of the parallel loop.
 const MAP_CHUNK_BYTES: usize = 4 << 20;
+/// The page of x86-64 Linux, the one system the mapping is asked of: elsewhere pages may be
+/// larger, and the kernel would round a range that is not whole pages out past its block.
+#[cfg(all(target_os = "linux", target_arch = "x86_64"))]
 const PAGE_BYTES: usize = 4096;
 
 /// An empty vector with room for `len` elements, its pages mapped ([`map_spare_capacity`]): for a
 /// large block that a parallel loop then fills.
 pub fn with_mapped_capacity<T>(len: usize) -> Vec<T> {
     let mut vec = Vec::with_capacity(len);
-    map_spare_capacity(&mut vec);
+    map_spare_capacity(&mut vec, len);
     vec
 }
 
-/// Maps the pages of `vec`'s spare capacity (what it has reserved beyond its length), in
-/// parallel on the current rayon pool, so that the loop that then fills it does not fault them
-/// in one by one. Nothing is written: the memory reads as it did.
+/// Maps the pages of the next `count` elements of `vec`'s spare capacity (what it has reserved
+/// beyond its length), in parallel on the current rayon pool (rayon's global one outside any),
+/// so that the loop that then fills them does not fault them in one by one. Nothing is written:
+/// the memory reads as it did.
 ///
 /// With `MADV_POPULATE_WRITE` (Linux 5.14 and later), the kernel faults a range's pages in
 /// without trapping on each of them: on this project's 2-vCPU test machine, 1 GB of fresh pages
 /// took 0.23 s on two threads this way against 0.35 s written page by page, and loading and
-/// building 10^7 spheres 0.27 s less. Elsewhere, or on an older kernel, this does nothing and
-/// the pages fault in as the vector is filled.
-pub fn map_spare_capacity<T>(vec: &mut Vec<T>) {
+/// building 10^7 spheres 0.25-0.3 s less. Off x86-64 Linux this does nothing, and on an older
+/// kernel it stops asking after the first refusal; the pages then fault in as they are written.
+pub fn map_spare_capacity<T>(vec: &mut Vec<T>, count: usize) {
+    #[cfg(all(target_os = "linux", target_arch = "x86_64"))]
+    populate_write(vec, count);
+    #[cfg(not(all(target_os = "linux", target_arch = "x86_64")))]
+    let _ = (vec, count);
+}
+
+/// Whether the kernel has taken `MADV_POPULATE_WRITE`: it has not yet refused it.
+#[cfg(all(target_os = "linux", target_arch = "x86_64"))]
+static POPULATE_WRITE_WORKS: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(true);
+
+/// [`map_spare_capacity`] on x86-64 Linux.
+#[cfg(all(target_os = "linux", target_arch = "x86_64"))]
+fn populate_write<T>(vec: &mut Vec<T>, count: usize) {
+    use std::sync::atomic::Ordering::Relaxed;
+    if !POPULATE_WRITE_WORKS.load(Relaxed) {
+        return;
+    }
     let spare = vec.spare_capacity_mut();
+    let count = count.min(spare.len());
+    let spare = &mut spare[..count];
     let start = spare.as_mut_ptr() as usize;
     let end = start + std::mem::size_of_val(spare);
     // Whole pages only: a partial one at either end may be shared with another block, and is
@@ -227,62 +251,48 @@ pub fn map_spare_capacity<T>(vec: &mut Vec<T>) {
     (first..last)
         .into_par_iter()
         .step_by(MAP_CHUNK_BYTES)
-        .for_each(|at| populate_write(at, (at + MAP_CHUNK_BYTES).min(last)));
+        .for_each(|begin| {
+            let end = (begin + MAP_CHUNK_BYTES).min(last);
+            // SAFETY: `begin..end` is whole pages within the spare capacity of `vec`, which is
+            // borrowed mutably, so it is memory this process has mapped and that nothing else
+            // reads or writes while this runs; MADV_POPULATE_WRITE only maps those pages (as a
+            // write would, without writing), so the contents do not change. A kernel without
+            // it answers EINVAL, and nothing has happened.
+            #[allow(unsafe_code)]
+            let answer = unsafe {
+                libc::madvise(
+                    begin as *mut libc::c_void,
+                    end - begin,
+                    libc::MADV_POPULATE_WRITE,
+                )
+            };
+            if answer != 0 && std::io::Error::last_os_error().raw_os_error() == Some(libc::EINVAL) {
+                POPULATE_WRITE_WORKS.store(false, Relaxed);
+            }
+        });
 }
-
-/// `madvise(MADV_POPULATE_WRITE)` over the pages from address `begin` to `end`, both page
-/// aligned, of one block a vector owns.
-#[cfg(target_os = "linux")]
-#[allow(unsafe_code)]
-fn populate_write(begin: usize, end: usize) {
-    // SAFETY: the range lies in the spare capacity of a vector the caller borrows mutably, so
-    // it is mapped memory of this process that nothing else reads or writes while this runs;
-    // MADV_POPULATE_WRITE only maps its pages (as a write would, without writing), so the
-    // contents do not change. A kernel without it answers EINVAL, and nothing has happened.
-    unsafe {
-        libc::madvise(
-            begin as *mut libc::c_void,
-            end - begin,
-            libc::MADV_POPULATE_WRITE,
-        );
-    }
-}
-
-#[cfg(not(target_os = "linux"))]
-fn populate_write(_begin: usize, _end: usize) {}
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// The resident bytes of the mapping that holds `address`, from /proc/self/smaps.
-    #[cfg(target_os = "linux")]
-    fn resident_bytes_around(address: usize) -> u64 {
-        let smaps = std::fs::read_to_string("/proc/self/smaps").expect("smaps");
-        let mut inside = false;
-        for line in smaps.lines() {
-            if let Some((range, _)) = line.split_once(' ') {
-                if let Some((start, end)) = range.split_once('-') {
-                    if let (Ok(start), Ok(end)) = (
-                        usize::from_str_radix(start, 16),
-                        usize::from_str_radix(end, 16),
-                    ) {
-                        inside = (start..end).contains(&address);
-                        continue;
-                    }
-                }
-            }
-            if inside {
-                if let Some(rss) = kib_field(line, "Rss") {
-                    return rss;
-                }
-            }
-        }
-        panic!("no mapping holds {address:#x}")
+    /// The minor page faults of the calling thread so far, from /proc/thread-self/stat.
+    #[cfg(all(target_os = "linux", target_arch = "x86_64"))]
+    fn minor_faults_of_this_thread() -> u64 {
+        let stat = std::fs::read_to_string("/proc/thread-self/stat").expect("stat");
+        // The fields after the command name's closing parenthesis, from the third (the
+        // state); minflt is the tenth.
+        let after_name = stat.rsplit_once(')').expect("a command name").1;
+        after_name
+            .split_whitespace()
+            .nth(10 - 3)
+            .expect("minflt")
+            .parse()
+            .expect("a count")
     }
 
     #[test]
-    #[cfg(target_os = "linux")]
+    #[cfg(all(target_os = "linux", target_arch = "x86_64"))]
     fn spare_capacity_is_mapped_and_what_the_vector_holds_is_kept() {
         let release = std::fs::read_to_string("/proc/sys/kernel/osrelease").expect("osrelease");
         let mut version = release
@@ -293,21 +303,58 @@ mod tests {
             eprintln!("Linux {release} has no MADV_POPULATE_WRITE: nothing to check");
             return;
         }
-        const MB: usize = 1 << 20;
+        const LEN: usize = (64 << 20) / 8;
         let mut vec: Vec<u64> = (0..1000).collect();
-        vec.reserve_exact(64 * MB / 8);
-        let middle = vec.as_ptr() as usize + 32 * MB;
-        let before = resident_bytes_around(middle);
-        map_spare_capacity(&mut vec);
-        let after = resident_bytes_around(middle);
-        // Other tests' threads may map and unmap beside it, hence the margin.
-        assert!(
-            after >= before + 48 * MB as u64,
-            "{before} -> {after} resident bytes"
-        );
+        vec.reserve_exact(LEN);
+        map_spare_capacity(&mut vec, LEN);
         assert!(vec.iter().copied().eq(0..1000), "the elements are kept");
-        vec.resize(64 * MB / 8, 7);
+        // Filled on this thread: 16,384 fresh pages would fault once each; mapped, they do not
+        // (the faults are counted for this thread alone, whatever other tests do meanwhile).
+        let before = minor_faults_of_this_thread();
+        vec.resize(LEN, 7);
+        let faults = minor_faults_of_this_thread() - before;
+        assert!(
+            faults < 100,
+            "{faults} faults filling 64 MB of mapped pages"
+        );
         assert_eq!(vec[1000..].iter().filter(|&&x| x != 7).count(), 0);
+        assert!(vec[..1000].iter().copied().eq(0..1000));
+    }
+
+    /// The crate denies unsafe code rather than forbidding it, so that the one `madvise` can be
+    /// allowed: no other code may allow it.
+    #[test]
+    fn unsafe_code_is_allowed_for_the_mapping_alone() {
+        fn rust_files(folder: &Path, files: &mut Vec<PathBuf>) {
+            for entry in std::fs::read_dir(folder).expect("a source folder") {
+                let path = entry.expect("an entry").path();
+                if path.is_dir() {
+                    rust_files(&path, files);
+                } else if path.extension().is_some_and(|e| e == "rs") {
+                    files.push(path);
+                }
+            }
+        }
+        let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+        let mut files = Vec::new();
+        rust_files(&source, &mut files);
+        let attribute = concat!("#[allow(", "unsafe_code)]");
+        let allowed: Vec<String> = files
+            .iter()
+            .flat_map(|file| {
+                let text = std::fs::read_to_string(file).expect("a source file");
+                let name = file
+                    .strip_prefix(&source)
+                    .expect("under src")
+                    .display()
+                    .to_string();
+                text.lines()
+                    .filter(|line| line.trim() == attribute)
+                    .map(|_| name.clone())
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        assert_eq!(allowed, ["memory.rs"], "where unsafe code is allowed");
     }
 
     #[test]

@@ -57,8 +57,9 @@ pub(super) fn clusters(spheres: &[Sphere], most: usize) -> (Vec<u32>, Vec<usize>
         .enumerate()
         .map(|(i, sphere)| key(quantize.code(sphere.center), i as u32))
         .collect_into_vec(&mut keys);
+    // Scratch space, written before it is read; filled in parallel, as its pages are mapped.
     let mut spare = with_mapped_capacity(keys.len());
-    spare.resize(keys.len(), 0);
+    rayon::iter::repeat_n(0, keys.len()).collect_into_vec(&mut spare);
     let mut ends = Vec::new();
     let cutter = Cutter { spheres, most };
     cutter.cut(

@@ -294,7 +294,6 @@ pub fn read_spheres(
             format!("cannot allocate memory for {count} more spheres"),
         )
     })?;
-    crate::memory::map_spare_capacity(spheres);
     match format {
         Format::Ascii => data(
             &mut Ascii::new(input),
@@ -683,6 +682,8 @@ fn read_element(
 /// decoding takes.
 const BLOCK_VERTICES: usize = 1 << 16;
 const TASK_VERTICES: usize = 1 << 10;
+/// How many spheres' memory is mapped at once ahead of the blocks (40 MB).
+const MAP_AHEAD_VERTICES: usize = 16 * BLOCK_VERTICES;
 
 /// What a bad vertex is decoded to until its block is taken back out.
 const UNREAD: Sphere = Sphere {
@@ -730,6 +731,10 @@ fn binary_vertices(
     // The block's numbers, a property at a time; a field without a property keeps its default.
     let mut numbers = vec![DEFAULTS.map(|value| value as f32); block_vertices];
     let mut first = 0u64;
+    // The spheres' memory is mapped ahead of the blocks that fill it
+    // (`memory::map_spare_capacity`), a window at a time: a file that turns out bad part way
+    // through has not made the memory of every sphere it declares resident.
+    let mut mapped_until = spheres.len();
     while first < vertex.count {
         let vertices = (vertex.count - first).min(BLOCK_VERTICES as u64) as usize;
         let block = &mut block[..vertices * record];
@@ -751,6 +756,10 @@ fn binary_vertices(
         // only notes its place in the block, and the first one's error is made again
         // afterwards, with the block's spheres taken back out.
         let kept = spheres.len();
+        if kept + whole > mapped_until {
+            crate::memory::map_spare_capacity(spheres, MAP_AHEAD_VERTICES);
+            mapped_until = kept + MAP_AHEAD_VERTICES;
+        }
         let first_bad = AtomicUsize::new(usize::MAX);
         spheres.par_extend(
             numbers
