@@ -75,31 +75,12 @@ pub(super) fn build(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) 
         bins: options.bins,
         sah_depth: SAH_DEPTH,
     };
-    let mut order: Vec<u32>;
-    let part = if spheres.len() >= options.clusters_from {
-        order = vec![0; spheres.len()];
-        build_clustered(
-            spheres,
-            origins,
-            &builder,
-            options.cluster_size as usize,
-            &mut order,
-        )
+    let (part, order) = if spheres.len() >= options.clusters_from {
+        build_clustered(spheres, origins, &builder, options.cluster_size as usize)
     } else {
-        order = (0..count).into_par_iter().collect();
+        let mut order: Vec<u32> = (0..count).into_par_iter().collect();
         let mut boxes: Vec<Box3> = padded_boxes(spheres, None, origins);
-        let mut bin_of = vec![0; boxes.len()];
-        let extent = Extent::of(&boxes);
-        builder.build_part(
-            0,
-            NodeSpheres {
-                boxes: &mut boxes,
-                indices: &mut order,
-                bin_of: &mut bin_of,
-                begin: 0,
-                extent,
-            },
-        )
+        (builder.build_root(&mut boxes, &mut order), order)
     };
     // The tree's memory, mapped and filled with stand-ins in parallel, as its nodes are then
     // written.
@@ -115,14 +96,13 @@ pub(super) fn build(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) 
 
 /// The mini-tree build (see [`clusters`]): the spheres grouped into clusters of at most `most`,
 /// a tree over the clusters' boxes with one cluster a leaf, and in place of each such leaf
-/// the tree of its cluster's spheres. Writes the spheres' order to `order`.
+/// the tree of its cluster's spheres. With the spheres' order.
 fn build_clustered(
     spheres: &[Sphere],
     origins: &Aabb,
     builder: &Builder,
     most: usize,
-    order: &mut [u32],
-) -> Part {
+) -> (Part, Vec<u32>) {
     let (in_clusters, ends) = clusters::clusters(spheres, most);
     // The padded boxes in cluster order, read from the spheres in that order (a random walk
     // through them, which the prefetch of `padded_boxes` takes 0.3 s off at 10^7).
@@ -143,18 +123,7 @@ fn build_clustered(
     };
     let mut cluster_boxes: Vec<Box3> = extents.iter().map(|e| e.bounds).collect();
     let mut top_order: Vec<u32> = (0..index(ends.len())).collect();
-    let mut top_bins = vec![0u8; ends.len()];
-    let top_extent = Extent::of(&cluster_boxes);
-    let top = top_builder.build_part(
-        0,
-        NodeSpheres {
-            boxes: &mut cluster_boxes,
-            indices: &mut top_order,
-            bin_of: &mut top_bins,
-            begin: 0,
-            extent: top_extent,
-        },
-    );
+    let top = top_builder.build_root(&mut cluster_boxes, &mut top_order);
     let mut depths = Vec::with_capacity(ends.len());
     top.leaf_depths(0, &mut depths);
     // Each cluster's boxes (and bins) stay where they are, paired with its slice of `order`
@@ -168,8 +137,9 @@ fn build_clustered(
         cluster_spheres.push(Some((cluster_boxes, cluster_bins)));
         (boxes_rest, bins_rest) = (tail, bins_tail);
     }
+    let mut order = vec![0; spheres.len()];
     let mut tasks = Vec::with_capacity(ends.len());
-    let (mut rest, mut begin) = (order, 0);
+    let (mut rest, mut begin) = (order.as_mut_slice(), 0);
     for (&cluster, &depth) in top_order.iter().zip(&depths) {
         let cluster = cluster as usize;
         let (boxes, bin_of) = cluster_spheres[cluster].take().expect("each cluster once");
@@ -201,7 +171,7 @@ fn build_clustered(
             },
         )
         .collect();
-    top.graft(&mut subtrees.into_iter())
+    (top.graft(&mut subtrees.into_iter()), order)
 }
 
 /// A box in SIMD lanes, for the builder's inner loops.
@@ -636,6 +606,22 @@ impl<'a> NodeSpheres<'a> {
 }
 
 impl Builder {
+    /// The tree over `boxes`, whose spheres' indices `indices` holds, from the root.
+    fn build_root(&self, boxes: &mut [Box3], indices: &mut [u32]) -> Part {
+        let mut bin_of = vec![0; boxes.len()];
+        let extent = Extent::of(boxes);
+        self.build_part(
+            0,
+            NodeSpheres {
+                boxes,
+                indices,
+                bin_of: &mut bin_of,
+                begin: 0,
+                extent,
+            },
+        )
+    }
+
     /// The subtree over `spheres`, forking while it is large.
     fn build_part(&self, depth: usize, spheres: NodeSpheres<'_>) -> Part {
         if spheres.len() < PARALLEL_SUBTREE {

@@ -362,9 +362,9 @@ pub fn ray_origin_bounds(spheres: &[Sphere], camera: Vec3) -> Aabb {
         .reduce(|| Aabb::point(camera), Aabb::union)
 }
 
-/// How far ahead in an order [`spheres_in_order`] asks for spheres: a tree's order is a random
-/// walk through the scene's, so nearly every sphere is a cache miss, and a dozen or so in flight
-/// at once hide most of their latency.
+/// How far ahead in an order [`spheres_in_order`] and [`padded_boxes`] ask for spheres: a
+/// tree's order is a random walk through the scene's, so nearly every sphere is a cache miss,
+/// and a dozen or so in flight at once hide most of their latency.
 const PREFETCH_AHEAD: usize = 16;
 
 /// The spheres `order` lists, each with its index, as a parallel iterator: the gather of the
@@ -404,7 +404,7 @@ pub fn padded_boxes<B: From<Aabb> + Copy + Send>(
         let range = chunk * BOX_CHUNK..len.min((chunk + 1) * BOX_CHUNK);
         let local: ArrayVec<Sphere, BOX_CHUNK> = match order {
             Some(order) => {
-                for &ahead in &order[range.end..len.min(range.end + BOX_CHUNK)] {
+                for &ahead in &order[range.end..len.min(range.end + PREFETCH_AHEAD)] {
                     prefetch(&spheres[ahead as usize]);
                 }
                 order[range]

@@ -102,6 +102,14 @@ fn random_spheres(seed: u64, count: usize) -> (Vec<Sphere>, Vec3) {
     (scene.spheres, scene.camera.position)
 }
 
+/// `spheres` in a random order (Fisher-Yates, seeded).
+fn shuffle(spheres: &mut [Sphere], seed: u64) {
+    let mut rng = SplitMix64::new(seed);
+    for i in (1..spheres.len()).rev() {
+        spheres.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);
+    }
+}
+
 #[test]
 fn a_built_tree_keeps_every_promise() {
     for (seed, count) in [(1, 2), (2, 5), (3, 17), (4, 1000), (5, 20_000)] {
@@ -171,10 +179,7 @@ fn clusters_stay_compact_beside_a_far_outlier() {
     let (mut spheres, camera) = random_spheres(41, 20_000);
     spheres.remove(0);
     // In no spatial order, as a simulation's output may be.
-    let mut rng = SplitMix64::new(42);
-    for i in (1..spheres.len()).rev() {
-        spheres.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);
-    }
+    shuffle(&mut spheres, 42);
     let outlier = Sphere {
         center: Vec3::splat(1.0e4),
         ..spheres[0]
@@ -265,10 +270,7 @@ fn refits_make_the_tree_costlier_and_a_rebuild_restores_it() {
     // Shuffle the spheres: the same set, so a rebuild costs about the same, but the old
     // topology now groups far-apart spheres.
     let mut shuffled = spheres.clone();
-    let mut rng = SplitMix64::new(9);
-    for i in (1..shuffled.len()).rev() {
-        shuffled.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);
-    }
+    shuffle(&mut shuffled, 9);
     bvh.refit(&shuffled, camera);
     let rebuilt = Bvh::build(&shuffled, camera, &BuildOptions::default());
     assert!(
