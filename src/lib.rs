@@ -76,8 +76,9 @@
 //! identical to the scalar one, byte for byte. The book computes in f64; to match its renders in
 //! f32 the sphere intersection is the numerically stable one.
 
-// One system call, the `madvise` of `memory::map_spare_capacity`, is unsafe Rust: it is allowed
-// there alone (a test checks that no other code allows it).
+// Two things are unsafe Rust: one system call, the `madvise` of `memory::map_spare_capacity`,
+// and the handing of a vector's memory to a vector of another type in `memory::SpareBlock`.
+// They are allowed there alone (a test checks that no other code allows it).
 #![deny(unsafe_code)]
 
 pub mod error;

@@ -26,7 +26,7 @@ use rayon::prelude::*;
 
 use super::clusters;
 use super::{padded_boxes, Aabb, BuildOptions, Bvh, Node, MAX_BINS, MAX_DEPTH};
-use crate::memory::with_mapped_capacity;
+use crate::memory::{with_mapped_capacity, SpareBlock};
 use crate::scene::Sphere;
 
 /// Below this many spheres a subtree is built on the current thread: a fork costs more than it
@@ -49,7 +49,13 @@ const UNFILLED: Node = Node {
 /// takes 32 more levels, so no tree is deeper than `MAX_DEPTH`.
 const SAH_DEPTH: usize = MAX_DEPTH - 32;
 
-pub(super) fn build(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) -> Bvh {
+/// The tree, and the memory of the builder's boxes, a 32-byte record a sphere, for the next
+/// stage to fill.
+pub(super) fn build(
+    spheres: &[Sphere],
+    origins: &Aabb,
+    options: &BuildOptions,
+) -> (Bvh, SpareBlock) {
     assert!(
         options.max_leaf >= 1,
         "BuildOptions::max_leaf must be at least 1"
@@ -65,22 +71,23 @@ pub(super) fn build(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) 
     );
     let count = u32::try_from(spheres.len()).expect("fewer than 2^32 spheres");
     if spheres.is_empty() {
-        return Bvh {
+        let empty = Bvh {
             nodes: Vec::new(),
             order: Vec::new(),
         };
+        return (empty, SpareBlock::default());
     }
     let builder = Builder {
         max_leaf: options.max_leaf as usize,
         bins: options.bins,
         sah_depth: SAH_DEPTH,
     };
-    let (part, order) = if spheres.len() >= options.clusters_from {
+    let (part, order, boxes) = if spheres.len() >= options.clusters_from {
         build_clustered(spheres, origins, &builder, options.cluster_size as usize)
     } else {
         let mut order: Vec<u32> = (0..count).into_par_iter().collect();
         let mut boxes: Vec<Box3> = padded_boxes(spheres, None, origins);
-        (builder.build_root(&mut boxes, &mut order), order)
+        (builder.build_root(&mut boxes, &mut order), order, boxes)
     };
     // The tree's memory, mapped and filled with stand-ins in parallel, as its nodes are then
     // written.
@@ -91,18 +98,18 @@ pub(super) fn build(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) 
         .collect_into_vec(&mut nodes);
     let (root, rest) = nodes.split_first_mut().expect("a tree has a root");
     part.lay_out(root, rest, 1);
-    Bvh { nodes, order }
+    (Bvh { nodes, order }, SpareBlock::of(boxes))
 }
 
 /// The mini-tree build (see [`clusters`]): the spheres grouped into clusters of at most `most`,
 /// a tree over the clusters' boxes with one cluster a leaf, and in place of each such leaf
-/// the tree of its cluster's spheres. With the spheres' order.
+/// the tree of its cluster's spheres. With the spheres' order and their boxes.
 fn build_clustered(
     spheres: &[Sphere],
     origins: &Aabb,
     builder: &Builder,
     most: usize,
-) -> (Part, Vec<u32>) {
+) -> (Part, Vec<u32>, Vec<Box3>) {
     let (in_clusters, ends) = clusters::clusters(spheres, most);
     // The padded boxes in cluster order, read from the spheres in that order (a random walk
     // through them, which the prefetch of `padded_boxes` takes 0.3 s off at 10^7).
@@ -171,11 +178,13 @@ fn build_clustered(
             },
         )
         .collect();
-    (top.graft(&mut subtrees.into_iter()), order)
+    (top.graft(&mut subtrees.into_iter()), order, boxes)
 }
 
-/// A box in SIMD lanes, for the builder's inner loops.
+/// A box in SIMD lanes, for the builder's inner loops. Aligned to its 32 bytes, so that the
+/// boxes' memory can be the packet layout's next ([`SpareBlock`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(32))]
 struct Box3 {
     min: Vec3A,
     max: Vec3A,

@@ -46,6 +46,7 @@ use arrayvec::ArrayVec;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
+use crate::memory::SpareBlock;
 use crate::scene::Sphere;
 
 /// What a traversal counts as it goes: the boxes it tests and the spheres it tests. The
@@ -304,6 +305,17 @@ impl Bvh {
     /// the camera position and every sphere (see [`ray_origin_bounds`]). A tree built for the
     /// box of an animation's every camera position and sphere serves all of its frames.
     pub fn build_for(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) -> Bvh {
+        build::build(spheres, origins, options).0
+    }
+
+    /// [`Bvh::build_for`], with the memory of the builder's boxes (a 32-byte record for each
+    /// sphere, resident) for the packet layout to fill (`SpheresN::new_in`) rather than a
+    /// fresh block of the same size.
+    pub fn build_with_spare(
+        spheres: &[Sphere],
+        origins: &Aabb,
+        options: &BuildOptions,
+    ) -> (Bvh, SpareBlock) {
         build::build(spheres, origins, options)
     }
 

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use super::lanes::{gather_records, F32xN, F64x8, Vec3xN, F64_PARTS, LANES};
 use crate::accel::spheres_in_order;
-use crate::memory::with_mapped_capacity;
+use crate::memory::{with_mapped_capacity, SpareBlock};
 use crate::scalar::intersect::offset_c_of;
 use crate::scene::Sphere;
 
@@ -97,8 +97,14 @@ impl SpheresN {
     /// A scene's `spheres` seen from a camera at `camera`, their intersection constants in
     /// the order `order` lists them (a tree's leaf order, `Bvh::order`).
     pub fn new(spheres: &[Sphere], camera: Vec3, order: &[u32]) -> SpheresN {
+        SpheresN::new_in(spheres, camera, order, SpareBlock::default())
+    }
+
+    /// [`SpheresN::new`], the constants written to `spare` where it has room for them (the
+    /// builder's boxes, from `Bvh::build_with_spare`).
+    pub fn new_in(spheres: &[Sphere], camera: Vec3, order: &[u32], spare: SpareBlock) -> SpheresN {
         let mut layout = SpheresN {
-            constants: Vec::new(),
+            constants: spare.into_vec(),
             materials: Vec::new(),
         };
         layout.lay_out(spheres, camera, order);

@@ -27,6 +27,7 @@ use rayon::prelude::*;
 use super::{trace_frame, Accel, AccelStats, Backend, Progress, RenderOptions, Rendered};
 use crate::accel::{ray_origin_bounds, Aabb, BuildOptions, Bvh, Placement};
 use crate::error::SceneError;
+use crate::memory::SpareBlock;
 use crate::packet::SpheresN;
 use crate::scene::{Animation, RenderOverrides, RenderSettings, Scene, Sphere};
 
@@ -285,9 +286,9 @@ impl<'a> Prepared<'a> {
     /// A new tree over the current spheres, for rays from `origins`, with its layout.
     fn build(&self, accel: Accel, origins: Aabb) -> Tree {
         let spheres = self.spheres.get();
-        let bvh = match accel {
-            Accel::Bvh => Bvh::build_for(spheres, &origins, &BuildOptions::default()),
-            _ => Bvh::linear(spheres),
+        let (bvh, spare) = match accel {
+            Accel::Bvh => Bvh::build_with_spare(spheres, &origins, &BuildOptions::default()),
+            _ => (Bvh::linear(spheres), SpareBlock::default()),
         };
         let moving = self.animation.moving_spheres();
         let (placement, slots) = if accel == Accel::Bvh && moving.len() > 0 {
@@ -307,7 +308,7 @@ impl<'a> Prepared<'a> {
             built_cost: cost,
             cost,
             packet: (self.backend == Backend::Packet)
-                .then(|| SpheresN::new(spheres, self.scene.camera.position, &bvh.order)),
+                .then(|| SpheresN::new_in(spheres, self.scene.camera.position, &bvh.order, spare)),
             bvh,
             accel,
             origins,
