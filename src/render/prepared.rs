@@ -258,7 +258,7 @@ impl<'a> Prepared<'a> {
             Some(tree) => tree.accel != accel || tree.bvh.order.len() != spheres.len(),
         };
         if rebuild {
-            self.tree = Some(self.build(accel, origins));
+            self.rebuild(accel, origins);
         } else if let Some(tree) = &mut self.tree {
             let refitted = tree.update(
                 spheres,
@@ -273,7 +273,7 @@ impl<'a> Prepared<'a> {
             }
             if tree.cost > REFIT_COST_GROWTH * tree.built_cost {
                 let origins = tree.origins;
-                self.tree = Some(self.build(accel, origins));
+                self.rebuild(accel, origins);
             }
         }
         self.frame = Some(frame);
@@ -281,6 +281,14 @@ impl<'a> Prepared<'a> {
             load,
             build: start.elapsed(),
         }
+    }
+
+    /// Replaces the tree with a new one (see [`Prepared::build`]). The old one goes first: the
+    /// new one needs nothing of it, and both at once would double a big scene's peak memory
+    /// (some 0.9 GB more at 10^7 spheres).
+    fn rebuild(&mut self, accel: Accel, origins: Aabb) {
+        self.tree = None;
+        self.tree = Some(self.build(accel, origins));
     }
 
     /// A new tree over the current spheres, for rays from `origins`, with its layout.
