@@ -699,7 +699,7 @@ const UNREAD: Sphere = Sphere {
 /// parallel straight into `spheres`, with the error of the first bad vertex as the one-value
 /// reader would give it.
 fn binary_vertices(
-    input: &mut impl Read,
+    input: &mut (impl Read + Send),
     big_endian: bool,
     reading: &Reading,
     vertex: &Element,
@@ -727,7 +727,11 @@ fn binary_vertices(
         sphere(&fields, vertex, index, reading)
     };
     let block_vertices = BLOCK_VERTICES.min(vertex.count as usize);
+    // The file's next block is read (on another thread) while the last one is decoded: alone,
+    // the reading took a tenth of the load's time, the pool idle meanwhile.
     let mut block = vec![0u8; block_vertices * record];
+    let mut next_block = vec![0u8; block_vertices * record];
+    let vertices_from = |first: u64| (vertex.count - first).min(BLOCK_VERTICES as u64) as usize;
     // The block's numbers, a property at a time; a field without a property keeps its default.
     let mut numbers = vec![DEFAULTS.map(|value| value as f32); block_vertices];
     let mut first = 0u64;
@@ -735,68 +739,85 @@ fn binary_vertices(
     // (`memory::map_spare_capacity`), a window at a time: a file that turns out bad part way
     // through has not made the memory of every sphere it declares resident.
     let mut mapped_until = spheres.len();
+    let mut read = fill(input, &mut block[..vertices_from(0) * record]);
     while first < vertex.count {
-        let vertices = (vertex.count - first).min(BLOCK_VERTICES as u64) as usize;
-        let block = &mut block[..vertices * record];
-        let filled = fill(input, block).map_err(|error| reading.io(&error))?;
-        let whole = filled / record;
-        let records = &block[..whole * record];
-        let numbers = &mut numbers[..whole];
-        numbers
-            .par_chunks_mut(TASK_VERTICES)
-            .zip(records.par_chunks(TASK_VERTICES * record))
-            .for_each(|(numbers, records)| {
-                for &(offset, scalar, field) in &layout {
-                    if let Some(field) = field {
-                        decode_column(scalar, big_endian, records, record, offset, field, numbers);
-                    }
-                }
-            });
-        // Written in place, in parallel (the vector has room for every vertex); a bad vertex
-        // only notes its place in the block, and the first one's error is made again
-        // afterwards, with the block's spheres taken back out.
-        let kept = spheres.len();
-        if kept + whole > mapped_until {
-            crate::memory::map_spare_capacity(spheres, MAP_AHEAD_VERTICES);
-            mapped_until = kept + MAP_AHEAD_VERTICES;
-        }
-        let first_bad = AtomicUsize::new(usize::MAX);
-        spheres.par_extend(
+        let vertices = vertices_from(first);
+        let next = first + vertices as u64;
+        let next_bytes = if next < vertex.count {
+            vertices_from(next) * record
+        } else {
+            0
+        };
+        let filled = read.map_err(|error| reading.io(&error))?;
+        let decode_block = || -> Result<(), SceneError> {
+            let whole = filled / record;
+            let records = &block[..whole * record];
+            let numbers = &mut numbers[..whole];
             numbers
-                .par_iter()
-                .with_min_len(TASK_VERTICES)
-                .enumerate()
-                .map(|(at, numbers)| {
-                    checked_sphere(numbers).unwrap_or_else(|| {
-                        first_bad.fetch_min(at, Ordering::Relaxed);
-                        UNREAD
-                    })
-                }),
-        );
-        let bad = first_bad.into_inner();
-        if bad != usize::MAX {
-            spheres.truncate(kept);
-            let bytes = &records[bad * record..(bad + 1) * record];
-            let error = decode_vertex(bytes, first + bad as u64);
-            return Err(error.expect_err("a vertex decodes the same every time"));
-        }
-        if whole < vertices {
-            // The file ends inside this vertex: name the property it ends before.
-            let left = filled - whole * record;
-            let (_, property) = layout
-                .iter()
-                .zip(&vertex.properties)
-                .find(|((offset, scalar, _), _)| offset + scalar.bytes() > left)
-                .expect("a record ends with its last property");
-            return Err(unreadable(
-                reading,
-                vertex,
-                first + whole as u64,
-                property,
-                Unreadable::End,
-            ));
-        }
-        first += vertices as u64;
+                .par_chunks_mut(TASK_VERTICES)
+                .zip(records.par_chunks(TASK_VERTICES * record))
+                .for_each(|(numbers, records)| {
+                    for &(offset, scalar, field) in &layout {
+                        if let Some(field) = field {
+                            decode_column(
+                                scalar, big_endian, records, record, offset, field, numbers,
+                            );
+                        }
+                    }
+                });
+            // Written in place, in parallel (the vector has room for every vertex); a bad vertex
+            // only notes its place in the block, and the first one's error is made again
+            // afterwards, with the block's spheres taken back out.
+            let kept = spheres.len();
+            if kept + whole > mapped_until {
+                crate::memory::map_spare_capacity(spheres, MAP_AHEAD_VERTICES);
+                mapped_until = kept + MAP_AHEAD_VERTICES;
+            }
+            let first_bad = AtomicUsize::new(usize::MAX);
+            spheres.par_extend(
+                numbers
+                    .par_iter()
+                    .with_min_len(TASK_VERTICES)
+                    .enumerate()
+                    .map(|(at, numbers)| {
+                        checked_sphere(numbers).unwrap_or_else(|| {
+                            first_bad.fetch_min(at, Ordering::Relaxed);
+                            UNREAD
+                        })
+                    }),
+            );
+            let bad = first_bad.into_inner();
+            if bad != usize::MAX {
+                spheres.truncate(kept);
+                let bytes = &records[bad * record..(bad + 1) * record];
+                let error = decode_vertex(bytes, first + bad as u64);
+                return Err(error.expect_err("a vertex decodes the same every time"));
+            }
+            if whole < vertices {
+                // The file ends inside this vertex: name the property it ends before.
+                let left = filled - whole * record;
+                let (_, property) = layout
+                    .iter()
+                    .zip(&vertex.properties)
+                    .find(|((offset, scalar, _), _)| offset + scalar.bytes() > left)
+                    .expect("a record ends with its last property");
+                return Err(unreadable(
+                    reading,
+                    vertex,
+                    first + whole as u64,
+                    property,
+                    Unreadable::End,
+                ));
+            }
+            Ok(())
+        };
+        // This block's errors first: they come before the next block's in the file.
+        let (read_next, decoded) =
+            rayon::join(|| fill(input, &mut next_block[..next_bytes]), decode_block);
+        decoded?;
+        read = read_next;
+        std::mem::swap(&mut block, &mut next_block);
+        first = next;
     }
     Ok(())
 }
