@@ -1036,4 +1036,88 @@ mod tests {
             }
         }
     }
+
+    /// Gives its bytes, then fails: a disk that errs part way through a file.
+    struct FailingAfter(std::io::Cursor<Vec<u8>>);
+
+    impl Read for FailingAfter {
+        fn read(&mut self, buffer: &mut [u8]) -> std::io::Result<usize> {
+            match self.0.read(buffer)? {
+                0 => Err(std::io::Error::other("the disk failed")),
+                read => Ok(read),
+            }
+        }
+    }
+
+    /// `count` binary vertices (x = their index, radius 1, vertex `bad` of radius -1) read
+    /// through a reader that fails after `readable` bytes of them.
+    fn read_failing(
+        count: usize,
+        bad: Option<usize>,
+        readable: usize,
+    ) -> Result<Vec<Sphere>, SceneError> {
+        let text = format!(
+            "ply\nformat binary_little_endian 1.0\nelement vertex {count}\nproperty float x\nproperty float y\nproperty float z\nproperty float radius\nend_header\n"
+        );
+        let reading = Reading {
+            file: "failing.ply",
+        };
+        let (_, elements, _) = header(&mut text.as_bytes(), &reading).expect("a header");
+        let mut data: Vec<u8> = (0..count)
+            .flat_map(|i| {
+                let radius = if Some(i) == bad { -1.0f32 } else { 1.0 };
+                [i as f32, 0.0, 5.0, radius].map(f32::to_le_bytes)
+            })
+            .flatten()
+            .collect();
+        data.truncate(readable);
+        let mut input = FailingAfter(std::io::Cursor::new(data));
+        let mut spheres = Vec::with_capacity(count);
+        let vertex = elements.last().expect("the vertex element");
+        binary_vertices(&mut input, false, &reading, vertex, &mut spheres).map(|()| spheres)
+    }
+
+    /// The next block is read while the last one is decoded; the errors still come in the
+    /// file's order, on any number of threads.
+    #[test]
+    fn a_bad_vertex_comes_before_a_read_error_after_it() {
+        let (block, record) = (BLOCK_VERTICES, 16);
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("a pool");
+            pool.install(|| {
+                let message = |count, bad, readable| {
+                    read_failing(count, bad, readable)
+                        .expect_err("an error")
+                        .message
+                };
+                // A bad vertex in a block, the read failing in the next.
+                let first = message(block + 100, Some(7), (block + 50) * record);
+                assert!(first.contains("vertex 7"), "{threads} threads: {first}");
+                let last = message(block + 100, Some(block - 1), block * record + 3);
+                assert!(last.contains("vertex 65535"), "{threads} threads: {last}");
+                let second = message(2 * block + 100, Some(block), 2 * block * record + 1);
+                assert!(
+                    second.contains("vertex 65536"),
+                    "{threads} threads: {second}"
+                );
+                // The read failing before any bad vertex, in the first block or the next.
+                for (bad, readable) in [(None, block * record + 5), (Some(5), 3 * record)] {
+                    let failed = message(block + 100, bad, readable);
+                    assert!(
+                        failed.contains("the disk failed"),
+                        "{threads} threads: {failed}"
+                    );
+                }
+                let spheres = read_failing(2 * block, None, 2 * block * record).expect("spheres");
+                assert!(spheres
+                    .iter()
+                    .enumerate()
+                    .all(|(i, s)| s.center.x == i as f32));
+                assert_eq!(spheres.len(), 2 * block);
+            });
+        }
+    }
 }
