@@ -298,6 +298,10 @@ impl<'a> Prepared<'a> {
             Accel::Bvh => Bvh::build_with_spare(spheres, &origins, &BuildOptions::default()),
             _ => (Bvh::linear(spheres), SpareBlock::default()),
         };
+        // Laid out first, so that the builder's memory is taken (or, for the scalar backend,
+        // freed) at once.
+        let packet = (self.backend == Backend::Packet)
+            .then(|| SpheresN::new_in(spheres, self.scene.camera.position, &bvh.order, spare));
         let moving = self.animation.moving_spheres();
         let (placement, slots) = if accel == Accel::Bvh && moving.len() > 0 {
             let mut slot_of = vec![0u32; bvh.order.len()];
@@ -315,8 +319,7 @@ impl<'a> Prepared<'a> {
         Tree {
             built_cost: cost,
             cost,
-            packet: (self.backend == Backend::Packet)
-                .then(|| SpheresN::new_in(spheres, self.scene.camera.position, &bvh.order, spare)),
+            packet,
             bvh,
             accel,
             origins,
