@@ -743,11 +743,8 @@ fn binary_vertices(
     while first < vertex.count {
         let vertices = vertices_from(first);
         let next = first + vertices as u64;
-        let next_bytes = if next < vertex.count {
-            vertices_from(next) * record
-        } else {
-            0
-        };
+        // Nothing past the last block.
+        let next_bytes = vertices_from(next) * record;
         let filled = read.map_err(|error| reading.io(&error))?;
         let decode_block = || -> Result<(), SceneError> {
             let whole = filled / record;
