@@ -12,8 +12,9 @@ use std::time::{Duration, Instant};
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::accel::{BuildOptions, Bvh};
+use crate::accel::{ray_origin_bounds, BuildOptions, Bvh};
 use crate::film::Framebuffer;
+use crate::memory::SpareBlock;
 use crate::packet::lanes::LANES;
 use crate::packet::trace::ScratchN;
 use crate::packet::{PacketBackend, SpheresN};
@@ -172,15 +173,21 @@ impl RenderStats {
 /// it took. (For the benchmarks and tests: a render builds its own.)
 #[doc(hidden)]
 pub fn build(scene: &Scene, accel: Accel) -> (Bvh, AccelStats) {
+    let (bvh, _, stats) = build_with_spare(scene, accel);
+    (bvh, stats)
+}
+
+/// [`build`], with the builder's memory for the packet layout (`Bvh::build_with_spare`).
+fn build_with_spare(scene: &Scene, accel: Accel) -> (Bvh, SpareBlock, AccelStats) {
     let start = Instant::now();
     let accel = accel.resolve(scene.spheres.len());
-    let bvh = match accel {
-        Accel::Bvh => Bvh::build(
+    let (bvh, spare) = match accel {
+        Accel::Bvh => Bvh::build_with_spare(
             &scene.spheres,
-            scene.camera.position,
+            &ray_origin_bounds(&scene.spheres, scene.camera.position),
             &BuildOptions::default(),
         ),
-        _ => Bvh::linear(&scene.spheres),
+        _ => (Bvh::linear(&scene.spheres), SpareBlock::default()),
     };
     let stats = AccelStats {
         accel,
@@ -189,7 +196,7 @@ pub fn build(scene: &Scene, accel: Accel) -> (Bvh, AccelStats) {
         bytes: bvh.bytes(),
         sah_cost: bvh.sah_cost(),
     };
-    (bvh, stats)
+    (bvh, spare, stats)
 }
 
 /// How to render a scene: everything that is not part of the scene itself. The samples per
@@ -348,11 +355,11 @@ pub fn render_with_progress(
 ) -> crate::Result<Rendered> {
     scene.validate()?;
     let render = || {
-        let (bvh, mut accel) = build(scene, options.accel);
+        let (bvh, spare, mut accel) = build_with_spare(scene, options.accel);
         let start = Instant::now();
         let camera = scene.camera.position;
         let packet = (options.backend == Backend::Packet)
-            .then(|| SpheresN::new(&scene.spheres, camera, &bvh.order));
+            .then(|| SpheresN::new_in(&scene.spheres, camera, &bvh.order, spare));
         accel.build += start.elapsed();
         trace_frame(
             scene,
