@@ -76,9 +76,8 @@
 //! identical to the scalar one, byte for byte. The book computes in f64; to match its renders in
 //! f32 the sphere intersection is the numerically stable one.
 
-// Two things are unsafe Rust: one system call, the `madvise` of `memory::map_spare_capacity`,
-// and the handing of a vector's memory to a vector of another type in `memory::SpareBlock`.
-// They are allowed there alone (a test checks that no other code allows it).
+// One thing is unsafe Rust: a system call, the `madvise` of `memory::map_spare_capacity`. It
+// is allowed there alone (a test checks that no other code allows it).
 #![deny(unsafe_code)]
 
 pub mod error;

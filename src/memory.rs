@@ -9,12 +9,11 @@
 //! (`ulimit -v`) leaves of the process's own address space. Each is read from /proc and /sys;
 //! where none can be read (another system), nothing is known and nothing is refused.
 //!
-//! A big scene's spheres, the builder's boxes and the packet layout are blocks of hundreds of MB
+//! A big scene's spheres, the clusters' keys and the packet layout are blocks of hundreds of MB
 //! that the allocator takes fresh from the kernel, so their first writes fault their pages in
 //! one at a time: at 10^7 spheres some 1.8 GB, 460,000 faults, a third of the CPU time of
 //! loading and building the scene. [`map_spare_capacity`] maps such a block's pages in
-//! parallel before the loop that fills it, at about two thirds of the kernel's time a page,
-//! and a [`SpareBlock`] hands one stage's block to the next, whose pages are then resident.
+//! parallel before the loop that fills it, at about two thirds of the kernel's time a page.
 
 use std::path::{Path, PathBuf};
 
@@ -198,66 +197,6 @@ const MAP_CHUNK_BYTES: usize = 4 << 20;
 #[cfg(all(target_os = "linux", target_arch = "x86_64"))]
 const PAGE_BYTES: usize = 4096;
 
-/// A block of memory one stage has finished with, kept for the next to fill: its pages are
-/// resident already, where a fresh block's would be faulted in one by one (and the old one's
-/// unmapped). At 10^7 spheres the builder's boxes, 320 MB, become the packet layout's
-/// constants so. It holds records of 32 bytes aligned to 32, whatever their type; it is empty
-/// when made, and so when taken.
-#[derive(Debug, Default)]
-pub struct SpareBlock {
-    records: Vec<Record32>,
-}
-
-/// The unit of a [`SpareBlock`]: 32 bytes, aligned to 32.
-#[derive(Debug, Clone, Copy)]
-#[repr(C, align(32))]
-struct Record32([u8; 32]);
-
-impl SpareBlock {
-    /// The memory of `vec` (emptied: a `T` is a plain value, so nothing is dropped).
-    ///
-    /// # Panics
-    /// At compile time, unless a `T` is 32 bytes aligned to 32.
-    pub fn of<T: Copy>(vec: Vec<T>) -> SpareBlock {
-        SpareBlock {
-            records: recycle(vec),
-        }
-    }
-
-    /// The block as an empty vector of `U`s with its capacity.
-    ///
-    /// # Panics
-    /// At compile time, unless a `U` is 32 bytes aligned to 32.
-    pub fn into_vec<U>(self) -> Vec<U> {
-        recycle(self.records)
-    }
-
-    /// How many records it has room for.
-    pub fn capacity(&self) -> usize {
-        self.records.capacity()
-    }
-}
-
-/// `vec`'s allocation, emptied, as a vector of another type of the same size and alignment.
-fn recycle<T: Copy, U>(vec: Vec<T>) -> Vec<U> {
-    const {
-        assert!(std::mem::size_of::<T>() == std::mem::size_of::<U>());
-        assert!(std::mem::align_of::<T>() == std::mem::align_of::<U>());
-    }
-    let mut vec = std::mem::ManuallyDrop::new(vec);
-    vec.clear();
-    let (pointer, capacity) = (vec.as_mut_ptr().cast::<U>(), vec.capacity());
-    // SAFETY: the pointer and capacity are those of a `Vec<T>` that is never used or dropped
-    // again, so the allocation passes whole to the new vector; it was made by the global
-    // allocator for `capacity` values of the size and alignment a `U` has too, so the layout
-    // the new vector frees it with is the one it was made with; and the length is 0, so no
-    // value is read as a `U`.
-    #[allow(unsafe_code)]
-    unsafe {
-        Vec::from_raw_parts(pointer, 0, capacity)
-    }
-}
-
 /// An empty vector with room for `len` elements, its pages mapped ([`map_spare_capacity`]): for a
 /// large block that a parallel loop then fills.
 pub fn with_mapped_capacity<T>(len: usize) -> Vec<T> {
@@ -382,38 +321,10 @@ mod tests {
         assert!(vec[..1000].iter().copied().eq(0..1000));
     }
 
+    /// The crate denies unsafe code rather than forbidding it, so that the `madvise` can be
+    /// allowed: no other code may allow it.
     #[test]
-    fn a_spare_block_keeps_its_allocation_for_another_type() {
-        #[derive(Clone, Copy)]
-        #[repr(C, align(32))]
-        struct Floats([f32; 8]);
-        #[repr(C, align(32))]
-        struct Mixed(u64, [u32; 6]);
-        let floats = vec![Floats([1.5; 8]); 1000];
-        let (pointer, capacity) = (floats.as_ptr() as usize, floats.capacity());
-        let spare = SpareBlock::of(floats);
-        assert_eq!(spare.capacity(), capacity);
-        let mut mixed: Vec<Mixed> = spare.into_vec();
-        assert!(mixed.is_empty());
-        assert_eq!(mixed.capacity(), capacity);
-        assert_eq!(mixed.as_ptr() as usize, pointer, "the same memory");
-        mixed.extend((0..capacity).map(|i| Mixed(i as u64, [7; 6])));
-        assert_eq!(
-            mixed.as_ptr() as usize,
-            pointer,
-            "filled without a new block"
-        );
-        assert!(mixed
-            .iter()
-            .enumerate()
-            .all(|(i, m)| m.0 == i as u64 && m.1 == [7; 6]));
-        assert_eq!(SpareBlock::default().into_vec::<Mixed>().capacity(), 0);
-    }
-
-    /// The crate denies unsafe code rather than forbidding it, so that the `madvise` and the
-    /// recycling of a block can be allowed: no other code may allow it.
-    #[test]
-    fn unsafe_code_is_allowed_for_the_mapping_and_the_recycling_alone() {
+    fn unsafe_code_is_allowed_for_the_mapping_alone() {
         fn rust_files(folder: &Path, files: &mut Vec<PathBuf>) {
             for entry in std::fs::read_dir(folder).expect("a source folder") {
                 let path = entry.expect("an entry").path();
@@ -443,11 +354,7 @@ mod tests {
                     .collect::<Vec<_>>()
             })
             .collect();
-        assert_eq!(
-            allowed,
-            ["memory.rs", "memory.rs"],
-            "where unsafe code is allowed"
-        );
+        assert_eq!(allowed, ["memory.rs"], "where unsafe code is allowed");
     }
 
     #[test]

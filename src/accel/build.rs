@@ -7,17 +7,17 @@
 //! one is always split, in the middle of its range when every centre is the same point and no
 //! plane can separate them, so no leaf ever holds more than `max_leaf`.
 //!
-//! The spheres' boxes and indices are partitioned in place, so every subtree owns a contiguous
-//! range of [`Bvh::order`]. Subtrees of a few thousand spheres and more are built in parallel
+//! The spheres' boxes and indices are partitioned in place, so every subtree (of a cluster's
+//! tree, when there are clusters) owns a contiguous range of [`Bvh::order`]. Subtrees of a few thousand spheres and more are built in parallel
 //! (`rayon::join`), each into its own node list ([`Part`]); one final pass lays the parts out in
 //! depth-first order, which is exactly the order a single-threaded build produces. Nothing the
 //! tree depends on is decided by scheduling (binning sums are exact: min, max and integer
 //! counts), so the bytes are the same on any number of threads.
 //!
 //! From [`BuildOptions::clusters_from`] spheres up, the spheres are first grouped into compact
-//! clusters ([`clusters`]); the tree over the clusters' boxes (a cluster a leaf) is built as
-//! above, then each cluster's own tree in place of its leaf, in parallel. Both are the same
-//! binned SAH splits, so the tree costs about the same (SAH cost within 0.01% on fields of 10^6
+//! clusters ([`clusters`]); each cluster's own tree is built as above, the clusters in
+//! parallel, then the tree over the clusters' boxes (a cluster a leaf), each leaf replaced by
+//! its cluster's tree. Both are the same binned SAH splits, so the tree costs about the same (SAH cost within 0.01% on fields of 10^6
 //! and 10^7 spheres) and the passes over every sphere are a cluster's few levels, not the
 //! whole tree's 20 or so.
 
@@ -26,7 +26,7 @@ use rayon::prelude::*;
 
 use super::clusters;
 use super::{padded_boxes, Aabb, BuildOptions, Bvh, Node, MAX_BINS, MAX_DEPTH};
-use crate::memory::{with_mapped_capacity, SpareBlock};
+use crate::memory::with_mapped_capacity;
 use crate::scene::Sphere;
 
 /// Below this many spheres a subtree is built on the current thread: a fork costs more than it
@@ -48,14 +48,18 @@ const UNFILLED: Node = Node {
 /// The depth from which nodes are halved rather than split by the SAH: halving 2^32 spheres
 /// takes 32 more levels, so no tree is deeper than `MAX_DEPTH`.
 const SAH_DEPTH: usize = MAX_DEPTH - 32;
+/// The depth within a cluster's tree from which its nodes are halved (see
+/// [`build_clustered`]); no cluster of a real scene comes near it.
+const CLUSTER_SAH_DEPTH: usize = SAH_DEPTH / 2;
 
-/// The tree, and the memory of the builder's boxes, a 32-byte record a sphere, for the next
-/// stage to fill.
-pub(super) fn build(
+/// The tree, and `record(i)` for each sphere `i` in the tree's order (see
+/// [`Bvh::build_with_records`]).
+pub(super) fn build<R: Copy + Default + Send + Sync>(
     spheres: &[Sphere],
     origins: &Aabb,
     options: &BuildOptions,
-) -> (Bvh, SpareBlock) {
+    record: impl Fn(u32) -> R + Sync,
+) -> (Bvh, Vec<R>) {
     assert!(
         options.max_leaf >= 1,
         "BuildOptions::max_leaf must be at least 1"
@@ -75,19 +79,26 @@ pub(super) fn build(
             nodes: Vec::new(),
             order: Vec::new(),
         };
-        return (empty, SpareBlock::default());
+        return (empty, Vec::new());
     }
     let builder = Builder {
         max_leaf: options.max_leaf as usize,
         bins: options.bins,
         sah_depth: SAH_DEPTH,
     };
-    let (part, order, boxes) = if spheres.len() >= options.clusters_from {
-        build_clustered(spheres, origins, &builder, options.cluster_size as usize)
+    let (part, order, records) = if spheres.len() >= options.clusters_from {
+        let most = options.cluster_size as usize;
+        build_clustered(spheres, origins, &builder, most, &record)
     } else {
         let mut order: Vec<u32> = (0..count).into_par_iter().collect();
         let mut boxes: Vec<Box3> = padded_boxes(spheres, None, origins);
-        (builder.build_root(&mut boxes, &mut order), order, boxes)
+        let part = builder.build_root(&mut boxes, &mut order);
+        let mut records = with_mapped_capacity(order.len());
+        order
+            .par_iter()
+            .map(|&sphere| record(sphere))
+            .collect_into_vec(&mut records);
+        (part, order, records)
     };
     // The tree's memory, mapped and filled with stand-ins in parallel, as its nodes are then
     // written.
@@ -98,91 +109,102 @@ pub(super) fn build(
         .collect_into_vec(&mut nodes);
     let (root, rest) = nodes.split_first_mut().expect("a tree has a root");
     part.lay_out(root, rest, 1);
-    (Bvh { nodes, order }, SpareBlock::of(boxes))
+    (Bvh { nodes, order }, records)
 }
 
 /// The mini-tree build (see [`clusters`]): the spheres grouped into clusters of at most `most`,
 /// a tree over the clusters' boxes with one cluster a leaf, and in place of each such leaf
-/// the tree of its cluster's spheres. With the spheres' order and their boxes.
-fn build_clustered(
+/// the tree of its cluster's spheres. With the spheres' order and their records.
+///
+/// Each cluster is a task of its own, first: its spheres' boxes, read from the scene into the
+/// task's own small buffer, its tree, then its records, made from spheres the task has just
+/// read (a cluster's 512 are 20 KB). The scene's spheres are read from memory once, in cluster
+/// order, and no block the size of the scene's boxes is made. The tree over the clusters comes
+/// after, from their extents; the spheres stay in cluster order, each cluster's own leaves
+/// pointing into its range. A cluster's tree is split by the SAH to [`CLUSTER_SAH_DEPTH`] and
+/// the tree over the clusters to what that leaves of `MAX_DEPTH`, then each is halved, so the
+/// whole stays within `MAX_DEPTH`.
+fn build_clustered<R: Copy + Default + Send + Sync>(
     spheres: &[Sphere],
     origins: &Aabb,
     builder: &Builder,
     most: usize,
-) -> (Part, Vec<u32>, Vec<Box3>) {
-    let (in_clusters, ends) = clusters::clusters(spheres, most);
-    // The padded boxes in cluster order, read from the spheres in that order (a random walk
-    // through them, which the prefetch of `padded_boxes` takes 0.3 s off at 10^7).
-    let mut boxes: Vec<Box3> = padded_boxes(spheres, Some(&in_clusters), origins);
-    let mut bin_of = vec![0u8; boxes.len()];
-    let starts: Vec<usize> = std::iter::once(0).chain(ends.iter().copied()).collect();
-    let extents: Vec<Extent> = starts
-        .par_windows(2)
-        .map(|range| Extent::of(&boxes[range[0]..range[1]]))
+    record: &(impl Fn(u32) -> R + Sync),
+) -> (Part, Vec<u32>, Vec<R>) {
+    // Every record is written by its cluster's task; the block is filled first so that the
+    // tasks can be handed its parts. Its pages are mapped and filled beside the clustering,
+    // whose first passes leave a thread idle.
+    let ((mut order, ends), mut records) = rayon::join(
+        || clusters::clusters(spheres, most),
+        || {
+            let mut records = with_mapped_capacity(spheres.len());
+            rayon::iter::repeat_n(R::default(), spheres.len()).collect_into_vec(&mut records);
+            records
+        },
+    );
+    let mut tasks = Vec::with_capacity(ends.len());
+    let (mut ids_rest, mut records_rest, mut begin) = (order.as_mut_slice(), &mut records[..], 0);
+    for &end in &ends {
+        let (ids, ids_tail) = std::mem::take(&mut ids_rest).split_at_mut(end - begin);
+        let (cluster_records, records_tail) =
+            std::mem::take(&mut records_rest).split_at_mut(end - begin);
+        tasks.push((index(begin), ids, cluster_records));
+        (ids_rest, records_rest, begin) = (ids_tail, records_tail, end);
+    }
+    let cluster_builder = Builder {
+        sah_depth: CLUSTER_SAH_DEPTH,
+        ..*builder
+    };
+    let clusters: Vec<(Part, Extent)> = tasks
+        .into_par_iter()
+        .map_init(
+            || (Vec::new(), Vec::new(), Bins::new(builder.bins)),
+            |(boxes, bin_of, bins), (begin, ids, cluster_records)| {
+                boxes.clear();
+                super::append_padded_boxes(spheres, ids, origins, boxes);
+                bin_of.resize(ids.len(), 0);
+                let extent = Extent::of(boxes);
+                let cluster = NodeSpheres {
+                    boxes,
+                    indices: &mut *ids,
+                    bin_of: &mut bin_of[..],
+                    begin,
+                    extent,
+                };
+                let tree = if cluster.len() >= PARALLEL_SUBTREE {
+                    cluster_builder.build_part(0, cluster)
+                } else {
+                    cluster_builder.subtree(0, cluster, bins)
+                };
+                for (slot, &sphere) in cluster_records.iter_mut().zip(ids.iter()) {
+                    *slot = record(sphere);
+                }
+                (tree, extent)
+            },
+        )
         .collect();
-    // The tree over the clusters. Its halving starts early enough that a cluster's tree,
-    // halved too, stays within MAX_DEPTH (see SAH_DEPTH).
-    let halvings = most.next_power_of_two().trailing_zeros() as usize;
+    let (trees, extents): (Vec<Part>, Vec<Extent>) = clusters.into_iter().unzip();
+    // The tree over the clusters, halved from the depth that leaves the deepest cluster's
+    // tree (split to CLUSTER_SAH_DEPTH, then halved down to single spheres) within MAX_DEPTH.
+    let halvings = |count: usize| count.next_power_of_two().trailing_zeros() as usize;
     let top_builder = Builder {
         max_leaf: 1,
         bins: builder.bins,
-        sah_depth: SAH_DEPTH - halvings,
+        sah_depth: MAX_DEPTH
+            .saturating_sub(CLUSTER_SAH_DEPTH + halvings(most) + halvings(ends.len())),
     };
     let mut cluster_boxes: Vec<Box3> = extents.iter().map(|e| e.bounds).collect();
     let mut top_order: Vec<u32> = (0..index(ends.len())).collect();
     let top = top_builder.build_root(&mut cluster_boxes, &mut top_order);
-    let mut depths = Vec::with_capacity(ends.len());
-    top.leaf_depths(0, &mut depths);
-    // Each cluster's boxes (and bins) stay where they are, paired with its slice of `order`
-    // in the tree's order of clusters.
-    let mut cluster_spheres: Vec<Option<(&mut [Box3], &mut [u8])>> = Vec::with_capacity(ends.len());
-    let (mut boxes_rest, mut bins_rest) = (boxes.as_mut_slice(), bin_of.as_mut_slice());
-    for range in starts.windows(2) {
-        let len = range[1] - range[0];
-        let (cluster_boxes, tail) = std::mem::take(&mut boxes_rest).split_at_mut(len);
-        let (cluster_bins, bins_tail) = std::mem::take(&mut bins_rest).split_at_mut(len);
-        cluster_spheres.push(Some((cluster_boxes, cluster_bins)));
-        (boxes_rest, bins_rest) = (tail, bins_tail);
-    }
-    let mut order = vec![0; spheres.len()];
-    let mut tasks = Vec::with_capacity(ends.len());
-    let (mut rest, mut begin) = (order.as_mut_slice(), 0);
-    for (&cluster, &depth) in top_order.iter().zip(&depths) {
-        let cluster = cluster as usize;
-        let (boxes, bin_of) = cluster_spheres[cluster].take().expect("each cluster once");
-        let (indices, tail) = std::mem::take(&mut rest).split_at_mut(boxes.len());
-        let spheres = NodeSpheres {
-            boxes,
-            indices,
-            bin_of,
-            begin: index(begin),
-            extent: extents[cluster],
-        };
-        begin += spheres.len();
-        tasks.push((depth, starts[cluster], spheres));
-        rest = tail;
-    }
-    let subtrees: Vec<Part> = tasks
-        .into_par_iter()
-        .map_init(
-            || Bins::new(builder.bins),
-            |bins, (depth, first, spheres)| {
-                spheres
-                    .indices
-                    .copy_from_slice(&in_clusters[first..first + spheres.len()]);
-                if spheres.len() >= PARALLEL_SUBTREE {
-                    builder.build_part(depth, spheres)
-                } else {
-                    builder.subtree(depth, spheres, bins)
-                }
-            },
-        )
-        .collect();
-    (top.graft(&mut subtrees.into_iter()), order, boxes)
+    let mut trees: Vec<Option<Part>> = trees.into_iter().map(Some).collect();
+    let mut in_top_order = top_order
+        .iter()
+        .map(|&cluster| trees[cluster as usize].take().expect("each cluster once"));
+    (top.graft(&mut in_top_order), order, records)
 }
 
-/// A box in SIMD lanes, for the builder's inner loops. Aligned to its 32 bytes, so that the
-/// boxes' memory can be the packet layout's next ([`SpareBlock`]).
+/// A box in SIMD lanes, for the builder's inner loops. Aligned to its 32 bytes: two to a cache
+/// line.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(32))]
 struct Box3 {
@@ -459,29 +481,6 @@ impl Part {
         match self {
             Part::Subtree(nodes) => nodes.len(),
             Part::Fork { children, .. } => 1 + children.0.node_count() + children.1.node_count(),
-        }
-    }
-
-    /// The depth of each leaf, depth first (the part's root at `depth`).
-    fn leaf_depths(&self, depth: usize, depths: &mut Vec<usize>) {
-        match self {
-            Part::Subtree(nodes) => {
-                let mut stack = vec![(0, depth)];
-                while let Some((i, depth)) = stack.pop() {
-                    let node = nodes[i];
-                    if node.is_leaf() {
-                        depths.push(depth);
-                    } else {
-                        let first = node.first as usize;
-                        stack.push((first + 1, depth + 1));
-                        stack.push((first, depth + 1));
-                    }
-                }
-            }
-            Part::Fork { children, .. } => {
-                children.0.leaf_depths(depth + 1, depths);
-                children.1.leaf_depths(depth + 1, depths);
-            }
         }
     }
 

@@ -65,7 +65,11 @@ pub(super) fn clusters(spheres: &[Sphere], most: usize) -> (Vec<u32>, Vec<usize>
     cutter.cut(
         &mut keys, &mut spare, CODE_BITS, RECODES, true, 0, &mut ends,
     );
-    (keys.into_par_iter().map(sphere_of).collect(), ends)
+    let mut in_clusters = with_mapped_capacity(keys.len());
+    keys.into_par_iter()
+        .map(sphere_of)
+        .collect_into_vec(&mut in_clusters);
+    (in_clusters, ends)
 }
 
 fn key(code: u64, sphere: u32) -> u64 {

@@ -46,7 +46,6 @@ use arrayvec::ArrayVec;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
-use crate::memory::SpareBlock;
 use crate::scene::Sphere;
 
 /// What a traversal counts as it goes: the boxes it tests and the spheres it tests. The
@@ -305,18 +304,20 @@ impl Bvh {
     /// the camera position and every sphere (see [`ray_origin_bounds`]). A tree built for the
     /// box of an animation's every camera position and sphere serves all of its frames.
     pub fn build_for(spheres: &[Sphere], origins: &Aabb, options: &BuildOptions) -> Bvh {
-        build::build(spheres, origins, options).0
+        build::build(spheres, origins, options, |_| ()).0
     }
 
-    /// [`Bvh::build_for`], with the memory of the builder's boxes (a 32-byte record for each
-    /// sphere, resident) for the packet layout to fill (`SpheresN::new_in`) rather than a
-    /// fresh block of the same size.
-    pub fn build_with_spare(
+    /// [`Bvh::build_for`], with a record for each sphere in the tree's order, `record(i)` for
+    /// sphere `i` at `order` slot of `i`: the packet layout's constants, made by the build
+    /// while it has each cluster's spheres in the cache (where a layout made after the build
+    /// would read them from memory once more, in a random walk through the scene's).
+    pub fn build_with_records<R: Copy + Default + Send + Sync>(
         spheres: &[Sphere],
         origins: &Aabb,
         options: &BuildOptions,
-    ) -> (Bvh, SpareBlock) {
-        build::build(spheres, origins, options)
+        record: impl Fn(u32) -> R + Sync,
+    ) -> (Bvh, Vec<R>) {
+        build::build(spheres, origins, options, record)
     }
 
     /// New sphere positions/radii, same count and order: boxes recomputed bottom-up, topology
@@ -412,37 +413,61 @@ pub fn padded_boxes<B: From<Aabb> + Copy + Send>(
     origins: &Aabb,
 ) -> Vec<B> {
     let len = order.map_or(spheres.len(), <[u32]>::len);
-    let chunk_boxes = |chunk: usize| {
-        let range = chunk * BOX_CHUNK..len.min((chunk + 1) * BOX_CHUNK);
-        let local: ArrayVec<Sphere, BOX_CHUNK> = match order {
-            Some(order) => {
-                for &ahead in &order[range.end..len.min(range.end + PREFETCH_AHEAD)] {
-                    prefetch(&spheres[ahead as usize]);
-                }
-                order[range]
-                    .iter()
-                    .map(|&id| spheres[id as usize])
-                    .collect()
-            }
-            None => spheres[range].iter().copied().collect(),
-        };
-        let mut bounds = [Aabb::EMPTY; BOX_CHUNK];
-        for (bounds, sphere) in bounds.iter_mut().zip(&local) {
-            *bounds = sphere_bounds(sphere, origin_reach(origins, sphere.center));
-        }
-        let mut boxes = [B::from(Aabb::EMPTY); BOX_CHUNK];
-        for (b, &bounds) in boxes.iter_mut().zip(&bounds) {
-            *b = B::from(bounds);
-        }
-        boxes
-    };
     let mut chunks = crate::memory::with_mapped_capacity(len.div_ceil(BOX_CHUNK));
     (0..len.div_ceil(BOX_CHUNK))
         .into_par_iter()
-        .map(chunk_boxes)
+        .map(|chunk| padded_box_chunk(spheres, order, chunk, origins))
         .collect_into_vec(&mut chunks);
     let mut boxes = chunks.into_flattened();
     boxes.truncate(len);
+    boxes
+}
+
+/// [`padded_boxes`] of the spheres `order` lists, on this thread, appended to `boxes`: those of
+/// one cluster of the mini-tree build, a task of its own.
+fn append_padded_boxes<B: From<Aabb> + Copy>(
+    spheres: &[Sphere],
+    order: &[u32],
+    origins: &Aabb,
+    boxes: &mut Vec<B>,
+) {
+    for chunk in 0..order.len().div_ceil(BOX_CHUNK) {
+        let chunk_boxes = padded_box_chunk(spheres, Some(order), chunk, origins);
+        let count = BOX_CHUNK.min(order.len() - chunk * BOX_CHUNK);
+        boxes.extend_from_slice(&chunk_boxes[..count]);
+    }
+}
+
+/// The padded boxes of chunk `chunk` of [`padded_boxes`] (past the end, empty ones).
+#[inline(always)]
+fn padded_box_chunk<B: From<Aabb> + Copy>(
+    spheres: &[Sphere],
+    order: Option<&[u32]>,
+    chunk: usize,
+    origins: &Aabb,
+) -> [B; BOX_CHUNK] {
+    let len = order.map_or(spheres.len(), <[u32]>::len);
+    let range = chunk * BOX_CHUNK..len.min((chunk + 1) * BOX_CHUNK);
+    let local: ArrayVec<Sphere, BOX_CHUNK> = match order {
+        Some(order) => {
+            for &ahead in &order[range.end..len.min(range.end + PREFETCH_AHEAD)] {
+                prefetch(&spheres[ahead as usize]);
+            }
+            order[range]
+                .iter()
+                .map(|&id| spheres[id as usize])
+                .collect()
+        }
+        None => spheres[range].iter().copied().collect(),
+    };
+    let mut bounds = [Aabb::EMPTY; BOX_CHUNK];
+    for (bounds, sphere) in bounds.iter_mut().zip(&local) {
+        *bounds = sphere_bounds(sphere, origin_reach(origins, sphere.center));
+    }
+    let mut boxes = [B::from(Aabb::EMPTY); BOX_CHUNK];
+    for (b, &bounds) in boxes.iter_mut().zip(&bounds) {
+        *b = B::from(bounds);
+    }
     boxes
 }
 

@@ -6,8 +6,8 @@ use crate::scalar::ray::Ray;
 use crate::scene::random::{random_scene, SplitMix64};
 
 /// Checks every structural promise of a built or refitted tree over `spheres`, and returns the
-/// range of `order` each node covers (its subtree's spheres).
-fn check_tree(bvh: &Bvh, spheres: &[Sphere], camera: Vec3, max_leaf: u32) -> Vec<(usize, usize)> {
+/// spheres of each node's subtree (the leaves' slots of `order` below it).
+fn check_tree(bvh: &Bvh, spheres: &[Sphere], camera: Vec3, max_leaf: u32) -> Vec<Vec<u32>> {
     let mut seen = vec![false; spheres.len()];
     assert_eq!(bvh.order.len(), spheres.len());
     for &i in &bvh.order {
@@ -22,9 +22,9 @@ fn check_tree(bvh: &Bvh, spheres: &[Sphere], camera: Vec3, max_leaf: u32) -> Vec
     }
     let origins = ray_origin_bounds(spheres, camera);
     let mut parents = vec![0u32; bvh.nodes.len()];
-    let mut ranges = vec![(0, 0); bvh.nodes.len()];
-    // Depth-first from the root: leaves must tile `order` left to right.
-    let mut next_sphere = 0;
+    // The leaves must cover every slot of `order` once (in depth-first order within each
+    // cluster of a clustered build, the clusters in their own order).
+    let mut covered = vec![false; spheres.len()];
     let mut stack = vec![0usize];
     let mut visits = 0;
     while let Some(i) = stack.pop() {
@@ -32,12 +32,12 @@ fn check_tree(bvh: &Bvh, spheres: &[Sphere], camera: Vec3, max_leaf: u32) -> Vec
         let node = bvh.nodes[i];
         if node.is_leaf() {
             assert!(node.count <= max_leaf, "leaf {i} holds {}", node.count);
-            assert_eq!(
-                node.first as usize, next_sphere,
-                "leaf {i} out of depth-first order"
-            );
-            next_sphere += node.count as usize;
-            ranges[i] = (node.first as usize, next_sphere);
+            for slot in node.spheres() {
+                assert!(
+                    !std::mem::replace(&mut covered[slot], true),
+                    "slot {slot} in two leaves"
+                );
+            }
             for &s in &bvh.order[node.spheres()] {
                 let sphere = &spheres[s as usize];
                 let padded = sphere_bounds(sphere, origin_reach(&origins, sphere.center));
@@ -59,34 +59,31 @@ fn check_tree(bvh: &Bvh, spheres: &[Sphere], camera: Vec3, max_leaf: u32) -> Vec
             stack.extend([first + 1, first]);
         }
     }
-    assert_eq!(next_sphere, spheres.len());
+    assert!(covered.iter().all(|&c| c), "a slot in no leaf");
     assert_eq!(visits, bvh.nodes.len(), "unreachable nodes");
     assert!(parents[1..].iter().all(|&p| p == 1) && parents[0] == 0);
-    // Interior ranges, bottom-up: the union of the children's, which must be adjacent.
+    // Each node's spheres, bottom-up: its leaf's, or its children's.
+    let mut below: Vec<Vec<u32>> = vec![Vec::new(); bvh.nodes.len()];
     for i in (0..bvh.nodes.len()).rev() {
         let node = bvh.nodes[i];
-        if !node.is_leaf() {
-            let (left, right) = (ranges[node.first as usize], ranges[node.first as usize + 1]);
-            assert_eq!(left.1, right.0);
-            ranges[i] = (left.0, right.1);
-        }
+        below[i] = if node.is_leaf() {
+            bvh.order[node.spheres()].to_vec()
+        } else {
+            let first = node.first as usize;
+            [below[first].as_slice(), below[first + 1].as_slice()].concat()
+        };
     }
-    ranges
+    below
 }
 
 /// The boxes of a tree computed from scratch: each node's is the union of the padded boxes of
-/// the spheres in its range of `order`, independently of how a refit walks the tree.
-fn boxes_from_scratch(
-    bvh: &Bvh,
-    spheres: &[Sphere],
-    camera: Vec3,
-    ranges: &[(usize, usize)],
-) -> Vec<Aabb> {
+/// the spheres below it (`check_tree`), independently of how a refit walks the tree.
+fn boxes_from_scratch(spheres: &[Sphere], camera: Vec3, below: &[Vec<u32>]) -> Vec<Aabb> {
     let origins = ray_origin_bounds(spheres, camera);
-    ranges
+    below
         .iter()
-        .map(|&(start, end)| {
-            bvh.order[start..end]
+        .map(|node_spheres| {
+            node_spheres
                 .iter()
                 .map(|&s| {
                     let sphere = &spheres[s as usize];
@@ -128,9 +125,9 @@ fn a_built_tree_keeps_every_promise() {
         for options in shapes {
             let max_leaf = options.max_leaf;
             let bvh = Bvh::build(&spheres, camera, &options);
-            let ranges = check_tree(&bvh, &spheres, camera, max_leaf);
+            let below = check_tree(&bvh, &spheres, camera, max_leaf);
             // Build boxes are tight: exactly the union of the padded sphere boxes.
-            let tight = boxes_from_scratch(&bvh, &spheres, camera, &ranges);
+            let tight = boxes_from_scratch(&spheres, camera, &below);
             assert!(bvh.nodes.iter().zip(&tight).all(|(n, b)| n.bounds() == *b));
             if count > max_leaf as usize {
                 assert!(
@@ -166,6 +163,30 @@ fn the_build_is_the_same_on_any_number_of_threads() {
         assert!(builds[0].nodes.len() > 1000);
         assert_eq!(builds[0], builds[1]);
         assert_eq!(builds[0], builds[2]);
+    }
+}
+
+/// The records a build makes are each slot's sphere's, in the tree's order, and asking for them
+/// changes nothing of the tree: with clusters (made by each cluster's task) and without, and
+/// with clusters of one sphere.
+#[test]
+fn a_build_makes_each_spheres_record_in_the_trees_order() {
+    let (spheres, camera) = random_spheres(13, 40_000);
+    let origins = ray_origin_bounds(&spheres, camera);
+    let record =
+        |sphere: u32| (u64::from(sphere) << 32) | u64::from(sphere.wrapping_mul(2_654_435_761));
+    for (clusters_from, cluster_size) in [(0, 512), (usize::MAX, 512), (0, 1), (0, 7)] {
+        let options = BuildOptions {
+            clusters_from,
+            cluster_size,
+            ..BuildOptions::default()
+        };
+        let (bvh, records) = Bvh::build_with_records(&spheres, &origins, &options, record);
+        assert_eq!(bvh, Bvh::build_for(&spheres, &origins, &options));
+        assert_eq!(records.len(), spheres.len());
+        for (slot, (&sphere, &made)) in bvh.order.iter().zip(&records).enumerate() {
+            assert_eq!(made, record(sphere), "slot {slot}");
+        }
     }
 }
 
@@ -242,13 +263,13 @@ fn a_refit_contains_the_moved_spheres_and_keeps_the_topology() {
             .collect::<Vec<_>>()
     };
     assert_eq!(topology(&refitted), topology(&built));
-    let ranges = check_tree(
+    let below = check_tree(
         &refitted,
         &moved,
         moved_camera,
         BuildOptions::default().max_leaf,
     );
-    let fresh = boxes_from_scratch(&refitted, &moved, moved_camera, &ranges);
+    let fresh = boxes_from_scratch(&moved, moved_camera, &below);
     assert!(refitted
         .nodes
         .iter()

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use super::lanes::{gather_records, F32xN, F64x8, Vec3xN, F64_PARTS, LANES};
 use crate::accel::spheres_in_order;
-use crate::memory::{with_mapped_capacity, SpareBlock};
+use crate::memory::with_mapped_capacity;
 use crate::scalar::intersect::offset_c_of;
 use crate::scene::Sphere;
 
@@ -28,7 +28,7 @@ pub struct SpheresN {
 /// What the intersection broadcasts of one sphere: 32 bytes, so that a leaf's spheres share
 /// cache lines (the f64 centre and `r^2` of the offset are exact conversions of these, made
 /// where they are needed).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 #[repr(C, align(32))]
 pub struct SphereConstants {
     pub center: Vec3,
@@ -97,18 +97,44 @@ impl SpheresN {
     /// A scene's `spheres` seen from a camera at `camera`, their intersection constants in
     /// the order `order` lists them (a tree's leaf order, `Bvh::order`).
     pub fn new(spheres: &[Sphere], camera: Vec3, order: &[u32]) -> SpheresN {
-        SpheresN::new_in(spheres, camera, order, SpareBlock::default())
-    }
-
-    /// [`SpheresN::new`], the constants written to `spare` where it has room for them (the
-    /// builder's boxes, from `Bvh::build_with_spare`).
-    pub fn new_in(spheres: &[Sphere], camera: Vec3, order: &[u32], spare: SpareBlock) -> SpheresN {
         let mut layout = SpheresN {
-            constants: spare.into_vec(),
+            constants: Vec::new(),
             materials: Vec::new(),
         };
         layout.lay_out(spheres, camera, order);
         layout
+    }
+
+    /// The constants of sphere `id` of `spheres` for a camera at `camera`: the records for
+    /// `Bvh::build_with_records` to make in its order, which [`SpheresN::with_constants`]
+    /// then takes.
+    pub fn constants_of(
+        spheres: &[Sphere],
+        camera: Vec3,
+    ) -> impl Fn(u32) -> SphereConstants + Sync + '_ {
+        move |id| SphereConstants::of(&spheres[id as usize], id, camera)
+    }
+
+    /// The layout of `spheres` whose constants, in a tree's order, `constants` makes: a build
+    /// that makes them (`Bvh::build_with_records` with [`SpheresN::constants_of`]), run beside
+    /// the shading records, which need no tree. With what `constants` gives besides.
+    pub fn with_constants<T: Send>(
+        spheres: &[Sphere],
+        constants: impl FnOnce() -> (T, Vec<SphereConstants>) + Send,
+    ) -> (T, SpheresN) {
+        let ((other, constants), materials) = rayon::join(constants, || {
+            let mut materials = with_mapped_capacity(spheres.len());
+            spheres
+                .par_iter()
+                .map(material_record)
+                .collect_into_vec(&mut materials);
+            materials
+        });
+        let layout = SpheresN {
+            constants,
+            materials,
+        };
+        (other, layout)
     }
 
     /// Lays out `spheres` in `order` again, in place: what [`SpheresN::new`] gives, in the

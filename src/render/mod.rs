@@ -12,9 +12,8 @@ use std::time::{Duration, Instant};
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::accel::{ray_origin_bounds, BuildOptions, Bvh};
+use crate::accel::{ray_origin_bounds, Aabb, BuildOptions, Bvh};
 use crate::film::Framebuffer;
-use crate::memory::SpareBlock;
 use crate::packet::lanes::LANES;
 use crate::packet::trace::ScratchN;
 use crate::packet::{PacketBackend, SpheresN};
@@ -173,22 +172,22 @@ impl RenderStats {
 /// it took. (For the benchmarks and tests: a render builds its own.)
 #[doc(hidden)]
 pub fn build(scene: &Scene, accel: Accel) -> (Bvh, AccelStats) {
-    let (bvh, _, stats) = build_with_spare(scene, accel);
+    let (bvh, _, stats) = build_with_layout(scene, accel, Backend::Scalar);
     (bvh, stats)
 }
 
-/// [`build`], with the builder's memory for the packet layout (`Bvh::build_with_spare`).
-fn build_with_spare(scene: &Scene, accel: Accel) -> (Bvh, SpareBlock, AccelStats) {
+/// [`build`], with the packet layout if `backend` is the packet backend ([`build_tree`]); its
+/// time counts as the build's.
+fn build_with_layout(
+    scene: &Scene,
+    accel: Accel,
+    backend: Backend,
+) -> (Bvh, Option<SpheresN>, AccelStats) {
     let start = Instant::now();
     let accel = accel.resolve(scene.spheres.len());
-    let (bvh, spare) = match accel {
-        Accel::Bvh => Bvh::build_with_spare(
-            &scene.spheres,
-            &ray_origin_bounds(&scene.spheres, scene.camera.position),
-            &BuildOptions::default(),
-        ),
-        _ => (Bvh::linear(&scene.spheres), SpareBlock::default()),
-    };
+    let camera = scene.camera.position;
+    let origins = ray_origin_bounds(&scene.spheres, camera);
+    let (bvh, packet) = build_tree(&scene.spheres, &origins, camera, accel, backend);
     let stats = AccelStats {
         accel,
         build: start.elapsed(),
@@ -196,7 +195,36 @@ fn build_with_spare(scene: &Scene, accel: Accel) -> (Bvh, SpareBlock, AccelStats
         bytes: bvh.bytes(),
         sah_cost: bvh.sah_cost(),
     };
-    (bvh, spare, stats)
+    (bvh, packet, stats)
+}
+
+/// The tree `accel` (resolved) asks for over `spheres`, for rays from `origins`, and for the
+/// packet backend its layout for a camera at `camera`, whose constants the build makes
+/// (`Bvh::build_with_records`).
+pub(crate) fn build_tree(
+    spheres: &[Sphere],
+    origins: &Aabb,
+    camera: Vec3,
+    accel: Accel,
+    backend: Backend,
+) -> (Bvh, Option<SpheresN>) {
+    let options = BuildOptions::default();
+    match (accel, backend) {
+        (Accel::Bvh, Backend::Packet) => {
+            let (bvh, packet) = SpheresN::with_constants(spheres, || {
+                let constants_of = SpheresN::constants_of(spheres, camera);
+                Bvh::build_with_records(spheres, origins, &options, constants_of)
+            });
+            (bvh, Some(packet))
+        }
+        (Accel::Bvh, Backend::Scalar) => (Bvh::build_for(spheres, origins, &options), None),
+        _ => {
+            let bvh = Bvh::linear(spheres);
+            let packet =
+                (backend == Backend::Packet).then(|| SpheresN::new(spheres, camera, &bvh.order));
+            (bvh, packet)
+        }
+    }
 }
 
 /// How to render a scene: everything that is not part of the scene itself. The samples per
@@ -355,12 +383,7 @@ pub fn render_with_progress(
 ) -> crate::Result<Rendered> {
     scene.validate()?;
     let render = || {
-        let (bvh, spare, mut accel) = build_with_spare(scene, options.accel);
-        let start = Instant::now();
-        let camera = scene.camera.position;
-        let packet = (options.backend == Backend::Packet)
-            .then(|| SpheresN::new_in(&scene.spheres, camera, &bvh.order, spare));
-        accel.build += start.elapsed();
+        let (bvh, packet, accel) = build_with_layout(scene, options.accel, options.backend);
         trace_frame(
             scene,
             &scene.spheres,

@@ -25,9 +25,8 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::{trace_frame, Accel, AccelStats, Backend, Progress, RenderOptions, Rendered};
-use crate::accel::{ray_origin_bounds, Aabb, BuildOptions, Bvh, Placement};
+use crate::accel::{ray_origin_bounds, Aabb, Bvh, Placement};
 use crate::error::SceneError;
-use crate::memory::SpareBlock;
 use crate::packet::SpheresN;
 use crate::scene::{Animation, RenderOverrides, RenderSettings, Scene, Sphere};
 
@@ -294,14 +293,8 @@ impl<'a> Prepared<'a> {
     /// A new tree over the current spheres, for rays from `origins`, with its layout.
     fn build(&self, accel: Accel, origins: Aabb) -> Tree {
         let spheres = self.spheres.get();
-        let (bvh, spare) = match accel {
-            Accel::Bvh => Bvh::build_with_spare(spheres, &origins, &BuildOptions::default()),
-            _ => (Bvh::linear(spheres), SpareBlock::default()),
-        };
-        // Laid out first, so that the builder's memory is taken (or, for the scalar backend,
-        // freed) at once.
-        let packet = (self.backend == Backend::Packet)
-            .then(|| SpheresN::new_in(spheres, self.scene.camera.position, &bvh.order, spare));
+        let camera = self.scene.camera.position;
+        let (bvh, packet) = super::build_tree(spheres, &origins, camera, accel, self.backend);
         let moving = self.animation.moving_spheres();
         let (placement, slots) = if accel == Accel::Bvh && moving.len() > 0 {
             let mut slot_of = vec![0u32; bvh.order.len()];
