@@ -448,21 +448,27 @@ fn padded_box_chunk<B: From<Aabb> + Copy>(
 ) -> [B; BOX_CHUNK] {
     let len = order.map_or(spheres.len(), <[u32]>::len);
     let range = chunk * BOX_CHUNK..len.min((chunk + 1) * BOX_CHUNK);
-    let local: ArrayVec<Sphere, BOX_CHUNK> = match order {
+    // Only the centre and radius: the first 16 of a sphere's 40 bytes, in one cache line for
+    // seven spheres in eight, where the whole sphere spans two lines for five in eight.
+    let ball = |sphere: &Sphere| Ball {
+        center: sphere.center,
+        radius: sphere.radius,
+    };
+    let local: ArrayVec<Ball, BOX_CHUNK> = match order {
         Some(order) => {
             for &ahead in &order[range.end..len.min(range.end + PREFETCH_AHEAD)] {
-                prefetch(&spheres[ahead as usize]);
+                prefetch(&spheres[ahead as usize].center);
             }
             order[range]
                 .iter()
-                .map(|&id| spheres[id as usize])
+                .map(|&id| ball(&spheres[id as usize]))
                 .collect()
         }
-        None => spheres[range].iter().copied().collect(),
+        None => spheres[range].iter().map(ball).collect(),
     };
     let mut bounds = [Aabb::EMPTY; BOX_CHUNK];
-    for (bounds, sphere) in bounds.iter_mut().zip(&local) {
-        *bounds = sphere_bounds(sphere, origin_reach(origins, sphere.center));
+    for (bounds, ball) in bounds.iter_mut().zip(&local) {
+        *bounds = ball_bounds(ball.center, ball.radius, origin_reach(origins, ball.center));
     }
     let mut boxes = [B::from(Aabb::EMPTY); BOX_CHUNK];
     for (b, &bounds) in boxes.iter_mut().zip(&bounds) {
@@ -494,9 +500,22 @@ pub fn origin_reach(origins: &Aabb, centre: Vec3) -> f32 {
 /// `pad_scale` bounds the distance from any ray origin to the sphere's centre
 /// ([`origin_reach`]); the half-extent is `r + 2^-19 (r + pad_scale)`, rounded outward.
 pub fn sphere_bounds(sphere: &Sphere, pad_scale: f32) -> Aabb {
-    let radius = f64::from(sphere.radius);
+    ball_bounds(sphere.center, sphere.radius, pad_scale)
+}
+
+/// The centre and radius of a sphere, all that its box needs.
+#[derive(Debug, Clone, Copy)]
+struct Ball {
+    center: Vec3,
+    radius: f32,
+}
+
+/// [`sphere_bounds`] of the sphere of centre `center` and radius `radius`.
+#[inline(always)]
+fn ball_bounds(center: Vec3, radius: f32, pad_scale: f32) -> Aabb {
+    let radius = f64::from(radius);
     let half = radius + PAD * (radius + f64::from(pad_scale));
-    let centre = sphere.center.as_dvec3();
+    let centre = center.as_dvec3();
     let (low, high) = (centre - half, centre + half);
     Aabb {
         min: Vec3::new(round_down(low.x), round_down(low.y), round_down(low.z)),
