@@ -480,9 +480,18 @@ mod tests {
         Track::new(keys.to_vec())
     }
 
+    /// Built directly and, from `BuildOptions::default().clusters_from` spheres up, over
+    /// clusters, whose build makes the packet layout's constants.
     #[test]
     fn a_moving_camera_and_keyframed_spheres_keep_the_tree_and_refit_their_leaves() {
-        let scene = field_scene(3, 2000, 32, 24, 2);
+        let clustered = crate::accel::BuildOptions::default().clusters_from;
+        for count in [2000, clustered + 7000] {
+            keyframes_keep_the_tree(count);
+        }
+    }
+
+    fn keyframes_keep_the_tree(count: usize) {
+        let scene = field_scene(3, count, 32, 24, 2);
         let far = Vec3::new(500.0, 20.0, -300.0);
         let tracks = |to: Vec3| SphereTracks {
             center: track(&[(0, scene.spheres[1].center), (4, to)]),
