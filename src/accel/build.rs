@@ -8,18 +8,19 @@
 //! plane can separate them, so no leaf ever holds more than `max_leaf`.
 //!
 //! The spheres' boxes and indices are partitioned in place, so every subtree (of a cluster's
-//! tree, when there are clusters) owns a contiguous range of [`Bvh::order`]. Subtrees of a few thousand spheres and more are built in parallel
-//! (`rayon::join`), each into its own node list ([`Part`]); one final pass lays the parts out in
-//! depth-first order, which is exactly the order a single-threaded build produces. Nothing the
-//! tree depends on is decided by scheduling (binning sums are exact: min, max and integer
-//! counts), so the bytes are the same on any number of threads.
+//! tree, when there are clusters) owns a contiguous range of [`Bvh::order`]. Subtrees of a
+//! few thousand spheres and more are built in parallel (`rayon::join`), each into its own node
+//! list ([`Part`]); one final pass lays the parts out in depth-first order, which is exactly
+//! the order a single-threaded build produces. Nothing the tree depends on is decided by
+//! scheduling (binning sums are exact: min, max and integer counts), so the bytes are the same
+//! on any number of threads.
 //!
 //! From [`BuildOptions::clusters_from`] spheres up, the spheres are first grouped into compact
 //! clusters ([`clusters`]); each cluster's own tree is built as above, the clusters in
 //! parallel, then the tree over the clusters' boxes (a cluster a leaf), each leaf replaced by
-//! its cluster's tree. Both are the same binned SAH splits, so the tree costs about the same (SAH cost within 0.01% on fields of 10^6
-//! and 10^7 spheres) and the passes over every sphere are a cluster's few levels, not the
-//! whole tree's 20 or so.
+//! its cluster's tree. Both are the same binned SAH splits, so the tree costs about the same
+//! (SAH cost within 0.01% on fields of 10^6 and 10^7 spheres) and the passes over every sphere
+//! are a cluster's few levels, not the whole tree's 20 or so.
 
 use glam::{Vec3, Vec3A};
 use rayon::prelude::*;

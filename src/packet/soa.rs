@@ -130,6 +130,7 @@ impl SpheresN {
                 .collect_into_vec(&mut materials);
             materials
         });
+        assert_eq!(constants.len(), spheres.len(), "a constant for each sphere");
         let layout = SpheresN {
             constants,
             materials,
