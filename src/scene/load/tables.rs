@@ -8,7 +8,7 @@ use toml::Spanned;
 use super::spanned::{Field, Table, TableArray};
 
 /// The tables of the format, each with its keys: serde reads them in the located pass, and
-/// [`Self::field`] finds a key's slot for the fast pass (`fast.rs`).
+/// each table's `field` finds a key's slot for the fast pass (`fast.rs`).
 macro_rules! key_tables {
     ($($(#[doc = $doc:literal])* $name:ident { $($field:ident: $key:literal),* $(,)? })*) => {$(
         $(#[doc = $doc])*
