@@ -73,6 +73,18 @@ impl MaterialN {
     }
 }
 
+/// The shading records of `spheres`, in scene order, in parallel, into `materials` (in the
+/// memory it has where that is room enough, else in a block mapped afresh).
+fn fill_materials(spheres: &[Sphere], materials: &mut Vec<[f32; 8]>) {
+    if materials.capacity() < spheres.len() {
+        *materials = with_mapped_capacity(spheres.len());
+    }
+    spheres
+        .par_iter()
+        .map(material_record)
+        .collect_into_vec(materials);
+}
+
 /// A sphere's shading record: centre, colour, Phong exponent (-1 = matte), reflectivity.
 fn material_record(sphere: &Sphere) -> [f32; 8] {
     let (c, k) = (sphere.center, sphere.color);
@@ -123,11 +135,8 @@ impl SpheresN {
         constants: impl FnOnce() -> (T, Vec<SphereConstants>) + Send,
     ) -> (T, SpheresN) {
         let ((other, constants), materials) = rayon::join(constants, || {
-            let mut materials = with_mapped_capacity(spheres.len());
-            spheres
-                .par_iter()
-                .map(material_record)
-                .collect_into_vec(&mut materials);
+            let mut materials = Vec::new();
+            fill_materials(spheres, &mut materials);
             materials
         });
         assert_eq!(constants.len(), spheres.len(), "a constant for each sphere");
@@ -144,16 +153,10 @@ impl SpheresN {
         if self.constants.capacity() < order.len() {
             self.constants = with_mapped_capacity(order.len());
         }
-        if self.materials.capacity() < spheres.len() {
-            self.materials = with_mapped_capacity(spheres.len());
-        }
         spheres_in_order(spheres, order)
             .map(|(id, sphere)| SphereConstants::of(sphere, id, camera))
             .collect_into_vec(&mut self.constants);
-        spheres
-            .par_iter()
-            .map(material_record)
-            .collect_into_vec(&mut self.materials);
+        fill_materials(spheres, &mut self.materials);
     }
 
     /// The primary rays' offsets for a camera moved to `camera`, the rest kept.
